@@ -92,7 +92,7 @@ class SynthesizeReactor final : public grpc::ServerWriteReactor<v1::SynthesizeRe
     ++svc_->streams_total_;
     const std::uint32_t open = ++svc_->open_streams_;
     counted_ = true;
-    if (svc_->draining_) {
+    if (!svc_->accepting_ || svc_->draining_) {
       Fail(UnavailableError("server is shutting down"));
       return;
     }
@@ -100,26 +100,14 @@ class SynthesizeReactor final : public grpc::ServerWriteReactor<v1::SynthesizeRe
       Fail(ResourceExhaustedError("too many concurrent streams (" + std::to_string(svc_->opt_.max_streams) + ")"));
       return;
     }
-    auto ds = svc_->registry_.Ready(req->dataset());
-    if (!ds.ok()) {
-      Fail(ds.status());
+    auto ready = svc_->registry_.Ready(req->dataset());
+    if (!ready.ok()) {
+      Fail(ready.status());
       return;
     }
-    try {
-      auto session = SynthSession::Create(*ds, *req, &svc_->cache_, svc_->opt_.limits, &svc_->plans_);
-      if (!session.ok()) {
-        Fail(session.status());
-        return;
-      }
-      session_ = std::move(*session);
-    } catch (const std::exception& e) {
-      {
-        Fail(InternalError(std::string("planning failed: ") + e.what()));
-        return;
-      }
-    }
-    *msg_.mutable_header() = session_->header();
-    StartWrite(&msg_);
+    // The plan search runs on the plan pool, never on this (callback) thread: the threads that write
+    // every stream's frames stay free while plans are searched. The request lives until OnDone.
+    svc_->plans_pool_.Submit([this, req, ds = std::move(*ready)]() mutable { PlanAndStart(std::move(ds), *req); });
   }
 
   void OnWriteDone(bool ok) override {
@@ -147,13 +135,33 @@ class SynthesizeReactor final : public grpc::ServerWriteReactor<v1::SynthesizeRe
 
   void OnCancel() override { cancelled_ = true; }
 
+  /// On a plan-pool thread: plan (cancelled with the stream), then send the header.
+  void PlanAndStart(std::shared_ptr<const ServingDataset> ds, const v1::SynthesizeRequest& req) {
+    const auto started = std::chrono::steady_clock::now();
+    queue_ms_ = std::chrono::duration<double, std::milli>(started - t0_).count();
+    if (cancelled_ || svc_->draining_)
+      return End(grpc::Status(grpc::StatusCode::CANCELLED, "stream cancelled before planning"), StatusCode::kCancelled);
+    try {
+      auto session =
+          SynthSession::Create(std::move(ds), req, &svc_->cache_, svc_->opt_.limits, &svc_->plans_, &cancelled_);
+      plan_ms_ = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started).count();
+      if (!session.ok()) return Fail(session.status());
+      session_ = std::move(*session);
+    } catch (const std::exception& e) {
+      return Fail(InternalError(std::string("planning failed: ") + e.what()));
+    }
+    *msg_.mutable_header() = session_->header();
+    StartWrite(&msg_);
+  }
+
   void OnDone() override {
     if (counted_) --svc_->open_streams_;
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0_).count();
     spdlog::info(
-        "Synthesize dataset={} constraint={} frames={} bytes={} ttff_ms={:.1f} duration_ms={:.1f} status={}{}{}",
-        dataset_, session_ ? session_->constraint_size() : 0, frames_, bytes_, ttff_ms_, ms, StatusCodeName(code_),
-        message_.empty() ? "" : " message=", message_);
+        "Synthesize dataset={} constraint={} frames={} bytes={} ttff_ms={:.1f} duration_ms={:.1f} queue_ms={:.1f} "
+        "plan_ms={:.1f} status={}{}{}",
+        dataset_, session_ ? session_->constraint_size() : 0, frames_, bytes_, ttff_ms_, ms, queue_ms_, plan_ms_,
+        StatusCodeName(code_), message_.empty() ? "" : " message=", message_);
     delete this;
   }
 
@@ -174,13 +182,13 @@ class SynthesizeReactor final : public grpc::ServerWriteReactor<v1::SynthesizeRe
   std::atomic<bool> cancelled_{false};
   bool counted_ = false;
   std::uint64_t frames_ = 0, bytes_ = 0;
-  double ttff_ms_ = -1;
+  double ttff_ms_ = -1, queue_ms_ = -1, plan_ms_ = -1;
   StatusCode code_ = StatusCode::kOk;
   std::string message_;
 };
 
 EssGraphService::EssGraphService(DatasetRegistry& registry, const ServiceOptions& opt)
-    : registry_(registry), opt_(opt), cache_(opt.encode_cache_bytes) {}
+    : registry_(registry), opt_(opt), cache_(opt.encode_cache_bytes), plans_pool_(opt.plan_threads) {}
 
 grpc::ServerUnaryReactor* EssGraphService::ListDatasets(grpc::CallbackServerContext* ctx,
                                                         const v1::ListDatasetsRequest*,
@@ -239,6 +247,9 @@ grpc::ServerUnaryReactor* EssGraphService::GetServerStats(grpc::CallbackServerCo
   resp->set_encode_cache_hits(cache_.hits());
   resp->set_encode_cache_misses(cache_.misses());
   resp->set_max_streams(opt_.max_streams);
+  resp->set_plans_queued(plans_pool_.queued());
+  resp->set_plans_running(plans_pool_.running());
+  resp->set_plan_threads(plans_pool_.threads());
   auto* r = ctx->DefaultReactor();
   r->Finish(grpc::Status::OK);
   return r;

@@ -21,6 +21,19 @@ int main(int argc, char** argv) {
   app.add_option("--max-streams", opt.service.max_streams, "concurrent Synthesize streams (default 64)");
   app.add_option("--max-request-bytes", opt.max_request_bytes, "largest accepted request (default 8 MiB)");
   app.add_option("--shutdown-grace", opt.shutdown_grace_s, "seconds in-flight streams get on SIGTERM (default 5)");
+  app.add_option("--plan-threads", opt.service.plan_threads,
+                 "threads that search plans, at lower priority than frame writing (default: one per core)");
+  app.add_option("--build-threads", opt.build_threads, "threads of a graph build (default: one per core)");
+  app.add_option("--search-budget-ms", opt.service.limits.default_budget_ms,
+                 "plan search budget of a request that does not set one (default 50)")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--max-search-budget-ms", opt.service.limits.max_budget_ms,
+                 "largest search budget a request may ask for (default 10000)")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--max-connection-age", opt.max_connection_age_s,
+                 "seconds after which a connection is closed (GOAWAY) so clients rebalance (default 0: never)");
+  app.add_option("--max-connection-age-grace", opt.max_connection_age_grace_s,
+                 "seconds streams of an aged connection get to finish (default 30)");
   app.add_option("--encode-cache-mb", opt.service.encode_cache_bytes, "encoded-frame cache budget in bytes")
       ->transform([](std::string s) { return std::to_string(std::stoull(s) << 20); });
   try {

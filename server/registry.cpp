@@ -116,6 +116,7 @@ Status DatasetRegistry::MakeReady(std::size_t i) {
   if (!loaded) {
     GraphBuildOptions opt;
     opt.cancel = &cancel_;
+    opt.threads = build_threads_;
     auto last_log = std::chrono::steady_clock::now() - std::chrono::seconds(10);
     opt.progress = [&](const std::string& stage, std::uint64_t done, std::uint64_t total, double elapsed) {
       const double frac = total ? double(done) / double(total) : 0;

@@ -44,7 +44,9 @@ struct DatasetSnapshot {
 
 class DatasetRegistry {
  public:
-  explicit DatasetRegistry(std::filesystem::path cache_dir) : cache_dir_(std::move(cache_dir)) {}
+  /// `build_threads`: threads of a graph build (0: every hardware thread).
+  explicit DatasetRegistry(std::filesystem::path cache_dir, int build_threads = 0)
+      : cache_dir_(std::move(cache_dir)), build_threads_(build_threads) {}
   ~DatasetRegistry();
 
   /// Loads a dataset now (errors are returned: the server does not start with a broken config).
@@ -70,6 +72,7 @@ class DatasetRegistry {
   Status MakeReady(std::size_t i);
 
   std::filesystem::path cache_dir_;
+  int build_threads_ = 0;
   mutable std::mutex mutex_;
   std::vector<Entry> entries_;
   std::thread builder_;

@@ -11,7 +11,7 @@ namespace essgraph::server {
 StatusOr<std::unique_ptr<EssGraphServer>> EssGraphServer::Start(const ServerOptions& opt) {
   auto s = std::unique_ptr<EssGraphServer>(new EssGraphServer());
   s->opt_ = opt;
-  s->registry_ = std::make_unique<DatasetRegistry>(opt.cache_dir);
+  s->registry_ = std::make_unique<DatasetRegistry>(opt.cache_dir, opt.build_threads);
   ESSGRAPH_RETURN_IF_ERROR(s->registry_->Add("builtin", "builtin"));
   if (!opt.datasets_file.empty()) ESSGRAPH_RETURN_IF_ERROR(s->registry_->AddFromConfig(opt.datasets_file));
   s->service_ = std::make_unique<EssGraphService>(*s->registry_, opt.service);
@@ -20,13 +20,20 @@ StatusOr<std::unique_ptr<EssGraphServer>> EssGraphServer::Start(const ServerOpti
   grpc::ServerBuilder builder;
   builder.AddListeningPort(opt.listen, grpc::InsecureServerCredentials(), &s->port_);
   builder.SetMaxReceiveMessageSize(opt.max_request_bytes);
+  if (opt.max_connection_age_s > 0) {
+    builder.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_AGE_MS, static_cast<int>(opt.max_connection_age_s * 1000));
+    builder.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_AGE_GRACE_MS,
+                               static_cast<int>(opt.max_connection_age_grace_s * 1000));
+  }
   builder.RegisterService(s->service_.get());
   s->server_ = builder.BuildAndStart();
   if (!s->server_ || s->port_ == 0) return UnavailableError("cannot listen on " + opt.listen);
   s->server_->GetHealthCheckService()->SetServingStatus(false);
+  s->server_->GetHealthCheckService()->SetServingStatus(kHealthServiceName, false);
   s->registry_->StartBuilding();
-  spdlog::info("essgraph-server listening on {} (port {}), cache {}, max {} streams", opt.listen, s->port_,
-               opt.cache_dir, opt.service.max_streams);
+  spdlog::info("essgraph-server listening on {} (port {}), cache {}, max {} streams, {} plan threads, default plan "
+               "budget {} ms", opt.listen, s->port_, opt.cache_dir, opt.service.max_streams,
+               s->service_->plan_threads(), opt.service.limits.default_budget_ms);
   return s;
 }
 
@@ -36,6 +43,7 @@ void EssGraphServer::UpdateHealth() {
   if (ready != serving_) {
     serving_ = ready;
     server_->GetHealthCheckService()->SetServingStatus(ready);
+    server_->GetHealthCheckService()->SetServingStatus(kHealthServiceName, ready);
     spdlog::info("health: {}", ready ? "SERVING" : "NOT_SERVING");
   }
 }
@@ -43,9 +51,11 @@ void EssGraphServer::UpdateHealth() {
 void EssGraphServer::Shutdown() {
   if (stopped_) return;
   stopped_ = true;
-  spdlog::info("shutting down: health NOT_SERVING, {} streams in flight get {:.1f} s", service_->open_streams(),
-               opt_.shutdown_grace_s);
+  spdlog::info("shutting down: health NOT_SERVING, new streams refused, {} streams in flight get {:.1f} s",
+               service_->open_streams(), opt_.shutdown_grace_s);
+  service_->StopAccepting();
   server_->GetHealthCheckService()->SetServingStatus(false);
+  server_->GetHealthCheckService()->SetServingStatus(kHealthServiceName, false);
   registry_->Stop();
   const auto deadline = std::chrono::system_clock::now() +
                         std::chrono::milliseconds(static_cast<long long>(opt_.shutdown_grace_s * 1000));

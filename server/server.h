@@ -18,7 +18,15 @@ struct ServerOptions {
   ServiceOptions service;
   int max_request_bytes = 8 << 20;
   double shutdown_grace_s = 5.0;
+  int build_threads = 0;  ///< graph builds (0: every hardware thread)
+  /// Connections are closed (GOAWAY) after this long, so clients that balance per connection
+  /// re-resolve and find new replicas; streams in flight get max_connection_age_grace_s. 0: never.
+  double max_connection_age_s = 0;
+  double max_connection_age_grace_s = 30;
 };
+
+/// The name under which grpc.health.v1 reports the synthesis service (besides the server-wide "").
+inline constexpr char kHealthServiceName[] = "essgraph.v1.EssGraph";
 
 class EssGraphServer {
  public:

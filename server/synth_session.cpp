@@ -178,7 +178,8 @@ StatusOr<PoseConstraint> PosesFromProto(const v1::PoseConstraint& p, const Datas
 
 StatusOr<std::unique_ptr<SynthSession>> SynthSession::Create(std::shared_ptr<const ServingDataset> ds,
                                                              const v1::SynthesizeRequest& req, EncodedFrameCache* cache,
-                                                             const SessionLimits& limits, PlanCache* plans) {
+                                                             const SessionLimits& limits, PlanCache* plans,
+                                                             const std::atomic<bool>* cancel) {
   std::unique_ptr<SynthSession> s(new SynthSession());
   s->ds_ = ds;
   s->cache_ = cache;
@@ -190,6 +191,7 @@ StatusOr<std::unique_ptr<SynthSession>> SynthSession::Create(std::shared_ptr<con
   SearchOptions so;
   so.budget_ms = req.search_budget_ms() > 0 ? std::min<double>(req.search_budget_ms(), limits.max_budget_ms)
                                             : limits.default_budget_ms;
+  so.cancel = cancel;
   StatusOr<Plan> plan = InternalError("no plan");
   std::optional<PathConstraint> path;
   std::string key;

@@ -2,6 +2,7 @@
 // header, then frames one at a time, each Draco-encoded in its clip's local frame plus a placement.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <list>
 #include <memory>
@@ -54,7 +55,10 @@ class PlanCache {
 };
 
 struct SessionLimits {
-  double default_budget_ms = 1000;
+  /// Plan search budget of a request that does not ask for one. 50 ms: on varied walk-then-run paths
+  /// of the built-in character, plans as good as with 1000 ms (BENCHMARKS.md, "Plan search budget")
+  /// and the first frame within the latency goal under load.
+  double default_budget_ms = 50;
   double max_budget_ms = 10000;
 };
 
@@ -63,7 +67,8 @@ class SynthSession {
   /// Validates the request against the dataset and plans. Errors carry gRPC-compatible codes.
   static StatusOr<std::unique_ptr<SynthSession>> Create(std::shared_ptr<const ServingDataset> ds,
                                                         const v1::SynthesizeRequest& req, EncodedFrameCache* cache,
-                                                        const SessionLimits& limits, PlanCache* plans = nullptr);
+                                                        const SessionLimits& limits, PlanCache* plans = nullptr,
+                                                        const std::atomic<bool>* cancel = nullptr);
   const v1::Header& header() const { return header_; }
   bool done() const { return sent_ >= count_; }
   /// The next frame message. OUT_OF_RANGE when done.

@@ -46,7 +46,8 @@ gtest_discover_tests(essgraph_codec_tests
 # End to end: a real server in-process on a free loopback port (tests/e2e).
 file(GLOB ESSGRAPH_E2E_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/e2e/*.cpp)
 add_executable(essgraph_e2e_tests ${ESSGRAPH_E2E_SOURCES})
-target_link_libraries(essgraph_e2e_tests PRIVATE essgraph::server essgraph::codec GTest::gtest GTest::gtest_main)
+target_link_libraries(essgraph_e2e_tests PRIVATE essgraph::server essgraph::codec essgraph_client_health GTest::gtest
+                      GTest::gtest_main)
 target_compile_definitions(essgraph_e2e_tests PRIVATE ESSGRAPH_E2E_CACHE_DIR="${ESSGRAPH_TEST_DATA_DIR}/server-cache")
 gtest_discover_tests(essgraph_e2e_tests
   DISCOVERY_MODE PRE_TEST

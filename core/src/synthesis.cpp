@@ -282,6 +282,7 @@ struct PathSearch {
   // Budget of the current horizon.
   Clock::time_point deadline;
   bool out_of_budget = false;
+  bool cancelled = false;
   bool truncated = false;
   std::uint64_t expansions = 0;
 
@@ -369,7 +370,13 @@ struct PathSearch {
   void expand(const PathState& s, std::uint32_t horizon) {
     if (out_of_budget) return;
     if (++expansions % 128 == 0) {
-      if (Clock::now() > deadline || (opt.cancel && opt.cancel->load(std::memory_order_relaxed))) {
+      // Out of time only once a leaf exists: past the deadline the search still completes its first
+      // (greedy, best-first) descent, so every horizon commits something.
+      if (opt.cancel && opt.cancel->load(std::memory_order_relaxed)) {
+        cancelled = out_of_budget = true;
+        return;
+      }
+      if (!best_steps.empty() && Clock::now() > deadline) {
         out_of_budget = true;
         return;
       }
@@ -475,6 +482,7 @@ StatusOr<Plan> PlanPath(const Dataset& ds, const BuiltGraph& g, const SynthesisI
                                                   (first_label >= 0 ? idx.labels[first_label] : std::string("any")) + "')");
   plan.start = committed.node;
   plan.start_motion = committed.w;
+  const auto search_deadline = t0 + std::chrono::microseconds(static_cast<long long>(opt.budget_ms * 1000));
   // Frame cap: the path at a tenth of the fastest speed, so a search that cannot advance ends.
   const double frame_cap = std::min(1e6, 10.0 * ps.length / std::max(idx.max_speed, 1e-4) + 10 * opt.horizon_frames);
   while (!committed.finished) {
@@ -488,10 +496,15 @@ StatusOr<Plan> PlanPath(const Dataset& ds, const BuiltGraph& g, const SynthesisI
     ps.current.clear();
     ps.out_of_budget = false;
     ps.truncated = false;
-    ps.deadline = Clock::now() + std::chrono::microseconds(static_cast<long long>(horizon_budget_ms * 1000));
+    // Each horizon gets its share of the budget but never runs past the whole search's deadline; after
+    // it, horizons are greedy (first leaf of the best-first descent), so the plan completes in about
+    // the budget however the path goes.
+    ps.deadline = std::min(Clock::now() + std::chrono::microseconds(static_cast<long long>(horizon_budget_ms * 1000)),
+                           search_deadline);
     PathState root = committed;
     root.frames = 0;
     ps.expand(root, opt.horizon_frames);
+    if (ps.cancelled) return CancelledError("search cancelled");
     if (ps.out_of_budget || ps.truncated) plan.optimal = false;
     if (ps.best_steps.empty()) {
       // Nothing playable (an acyclic clip's end without transitions): stop with what we have.
@@ -513,10 +526,6 @@ StatusOr<Plan> PlanPath(const Dataset& ds, const BuiltGraph& g, const SynthesisI
       if (frames >= opt.commit_frames || committed.finished) break;
     }
     committed.frames = total_before + frames;
-    if (MsSince(t0) > opt.budget_ms * 3) {
-      plan.optimal = false;
-      // Keep going greedily: each further horizon still gets a small budget, so the plan completes.
-    }
   }
   plan.expansions = ps.expansions;
   plan.search_ms = MsSince(t0);

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
+
 #include "essgraph/constraints.h"
 #include "essgraph/dataset_loader.h"
 #include "essgraph/dataset_file.h"
@@ -149,6 +151,42 @@ TEST(Synthesis, WalkThenRunUsesBothBehaviours) {
   EXPECT_TRUE(walked && ran);
   EXPECT_LT(plan->path_error_mean_m, 0.3);
   EXPECT_LT(plan->label_mismatch_frames, plan->frames / 5);
+}
+
+TEST(Synthesis, BudgetTooSmallForAnySearchStillCompletesThePath) {
+  // Past the budget every horizon is greedy (its first best-first leaf), so the plan always reaches
+  // the end of the path and says it is not optimal.
+  const auto& f = BuiltinFixture::Get();
+  auto path = ParsePathJson(R"({"points": [[0,0,0],[0,0,12]],
+      "behaviours": [{"label": "walk", "from_m": 0, "to_m": 4}, {"label": "run", "from_m": 4, "to_m": 12}]})");
+  ASSERT_TRUE(path.ok());
+  SearchOptions so;
+  so.budget_ms = 1e-3;
+  auto plan = PlanPath(f.ds, f.g, f.idx, *path, so);
+  ASSERT_TRUE(plan.ok()) << plan.status().ToString();
+  EXPECT_FALSE(plan->optimal);
+  const auto traj = PlanRootTrajectory(f.g, f.idx, *plan);
+  ASSERT_EQ(traj.size(), plan->frames);
+  EXPECT_GT(traj.back().y(), 11.0) << "reaches the end of the path";
+  EXPECT_LT(plan->path_error_mean_m, 1.0);
+}
+
+TEST(Synthesis, CancelFlagStopsBothSearches) {
+  const auto& f = BuiltinFixture::Get();
+  std::atomic<bool> cancel{true};
+  SearchOptions so;
+  so.cancel = &cancel;
+  auto path = ParsePathJson(R"({"points": [[0,0,0],[0,0,12]]})");
+  ASSERT_TRUE(path.ok());
+  auto a = PlanPath(f.ds, f.g, f.idx, *path, so);
+  ASSERT_FALSE(a.ok());
+  EXPECT_EQ(a.status().code(), StatusCode::kCancelled);
+  PoseConstraint pc;
+  pc.poses = {{20, "", 0.0}, {80, "", 4.5}};
+  ASSERT_TRUE(ResolvePoses(pc, f.ds).ok());
+  auto b = PlanPoses(f.ds, f.g, f.idx, pc, so);
+  ASSERT_FALSE(b.ok());
+  EXPECT_EQ(b.status().code(), StatusCode::kCancelled);
 }
 
 TEST(Synthesis, UnknownBehaviourIsRefused) {
