@@ -34,6 +34,10 @@ inline grpc::Status DataLoss(std::string message) { return Error(grpc::StatusCod
 /// An insecure channel to opt.server, allowing large messages (a header carries the whole topology).
 std::shared_ptr<grpc::Channel> MakeChannel(const ConnectionOptions& opt);
 
+/// The request header (gRPC metadata) that names the dataset of a call, so that a proxy can route
+/// by dataset (Envoy's ring hash in deploy/; docs/deploy.md): set on every Synthesize and GetDataset.
+inline constexpr const char* kDatasetHeader = "x-essgraph-dataset";
+
 /// Sets the context's deadline to now + opt.deadline_s.
 void SetDeadline(grpc::ClientContext& ctx, const ConnectionOptions& opt);
 

@@ -88,7 +88,11 @@ json StatsJson(const v1::GetServerStatsResponse& s) {
           {"uptime_s", s.uptime_s()},
           {"encode_cache_bytes", s.encode_cache_bytes()},
           {"encode_cache_hits", s.encode_cache_hits()},
-          {"encode_cache_misses", s.encode_cache_misses()}};
+          {"encode_cache_misses", s.encode_cache_misses()},
+          {"plan_threads", s.plan_threads()},
+          {"plans_queued", s.plans_queued()},
+          {"plans_running", s.plans_running()},
+          {"dataset_header_streams", s.dataset_header_streams()}};
 }
 
 const char* ServingName(health::HealthCheckResponse::ServingStatus s) {

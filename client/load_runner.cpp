@@ -266,9 +266,11 @@ bool ParseFramePrefix(const std::uint8_t* p, const std::uint8_t* end, FramePrefi
 /// scheduler thread, outside any reaction, which is what holds are for.
 class StreamCall final : public grpc::ClientBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer> {
  public:
-  StreamCall(Runner* runner, Slot* slot, const grpc::ByteBuffer& request, std::optional<std::int64_t> cancel_at)
+  StreamCall(Runner* runner, Slot* slot, const grpc::ByteBuffer& request, const std::string& dataset,
+             std::optional<std::int64_t> cancel_at)
       : runner_(runner), slot_(slot), request_(request), cancel_at_(cancel_at) {
     if (slot_->slow) period_ = FromSeconds(1.0 / runner_->opt().slow_fps);
+    ctx_.AddMetadata(client::kDatasetHeader, dataset);
   }
 
   void Start() {
@@ -547,7 +549,7 @@ void Runner::Launch(Slot* slot) {
   }
   const std::size_t k = pick_(slot->rng);
   if (!opt_.vary) {
-    (new StreamCall(this, slot, requests_[k], cancel_at))->Start();
+    (new StreamCall(this, slot, requests_[k], templates_[k].request.dataset(), cancel_at))->Start();
     return;
   }
   std::uniform_real_distribution<double> u(0, 1);
@@ -556,7 +558,7 @@ void Runner::Launch(Slot* slot) {
   grpc::ByteBuffer bb;
   bool own = false;
   (void)grpc::SerializationTraits<v1::SynthesizeRequest>::Serialize(req, &bb, &own);
-  (new StreamCall(this, slot, bb, cancel_at))->Start();
+  (new StreamCall(this, slot, bb, req.dataset(), cancel_at))->Start();
 }
 
 void Runner::StreamEnded(Slot* slot, bool failed) {

@@ -175,6 +175,7 @@ grpc::Status Stream(const ConnectionOptions& conn, const SynthArgs& a, const v1:
   auto stub = v1::EssGraph::NewStub(MakeChannel(conn));
   grpc::ClientContext ctx;
   SetDeadline(ctx, conn);
+  ctx.AddMetadata(kDatasetHeader, req.dataset());
   const Clock::time_point t0 = Clock::now();
   FrameSink sink(a, o, t0);
   std::unique_ptr<grpc::ClientReader<v1::SynthesizeResponse>> reader = stub->Synthesize(&ctx, req);

@@ -100,6 +100,17 @@ class SynthesizeReactor final : public grpc::ServerWriteReactor<v1::SynthesizeRe
       Fail(ResourceExhaustedError("too many concurrent streams (" + std::to_string(svc_->opt_.max_streams) + ")"));
       return;
     }
+    // A routing header that names another dataset would have sent the call to the wrong replicas.
+    const auto& md = ctx->client_metadata();
+    if (auto it = md.find(kDatasetHeader); it != md.end()) {
+      ++svc_->dataset_header_streams_;
+      if (std::string_view(it->second.data(), it->second.size()) != req->dataset()) {
+        Fail(InvalidArgumentError(std::string(kDatasetHeader) + " header '" +
+                                  std::string(it->second.data(), it->second.size()) + "' differs from the request's dataset '" +
+                                  req->dataset() + "'"));
+        return;
+      }
+    }
     auto ready = svc_->registry_.Ready(req->dataset());
     if (!ready.ok()) {
       Fail(ready.status());
@@ -250,6 +261,7 @@ grpc::ServerUnaryReactor* EssGraphService::GetServerStats(grpc::CallbackServerCo
   resp->set_plans_queued(plans_pool_.queued());
   resp->set_plans_running(plans_pool_.running());
   resp->set_plan_threads(plans_pool_.threads());
+  resp->set_dataset_header_streams(dataset_header_streams_);
   auto* r = ctx->DefaultReactor();
   r->Finish(grpc::Status::OK);
   return r;

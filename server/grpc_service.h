@@ -21,6 +21,9 @@ struct ServiceOptions {
   SessionLimits limits;
 };
 
+/// Request header naming a call's dataset, for proxies that route by dataset (docs/deploy.md).
+inline constexpr char kDatasetHeader[] = "x-essgraph-dataset";
+
 /// Maps a core status onto gRPC's (same codes).
 grpc::Status ToGrpc(const Status& s);
 
@@ -51,7 +54,7 @@ class EssGraphService final : public v1::EssGraph::CallbackService {
   EncodedFrameCache cache_;
   PlanCache plans_{256};
   std::atomic<std::uint32_t> open_streams_{0};
-  std::atomic<std::uint64_t> streams_total_{0}, frames_total_{0}, bytes_total_{0};
+  std::atomic<std::uint64_t> streams_total_{0}, frames_total_{0}, bytes_total_{0}, dataset_header_streams_{0};
   std::atomic<bool> accepting_{true}, draining_{false};
   std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
   PlanPool plans_pool_;  // last: its destructor joins the workers before anything they use goes

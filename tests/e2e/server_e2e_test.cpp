@@ -188,6 +188,33 @@ TEST_F(ServerE2E, BadRequestsGetTheRightStatus) {
   EXPECT_NE(code_of(huge), grpc::StatusCode::OK) << "a path over the point cap (or the request size cap) is refused";
 }
 
+TEST_F(ServerE2E, RoutingHeaderMustNameTheRequestsDataset) {
+  auto stats = [&] {
+    grpc::ClientContext ctx;
+    v1::GetServerStatsResponse s;
+    EXPECT_TRUE(Stub()->GetServerStats(&ctx, v1::GetServerStatsRequest(), &s).ok());
+    return s;
+  };
+  auto run = [&](const char* header) {
+    grpc::ClientContext ctx;
+    ctx.AddMetadata(kDatasetHeader, header);
+    auto reader = Stub()->Synthesize(&ctx, WalkRequest(2));
+    v1::SynthesizeResponse m;
+    std::uint32_t frames = 0;
+    while (reader->Read(&m)) frames += m.has_frame() ? 1 : 0;
+    return std::make_pair(reader->Finish(), frames);
+  };
+  const std::uint64_t before = stats().dataset_header_streams();
+  const auto [ok, frames] = run("builtin");
+  EXPECT_TRUE(ok.ok()) << ok.error_message();
+  EXPECT_GT(frames, 0u);
+  const auto [bad, none] = run("bandai");
+  EXPECT_EQ(bad.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(bad.error_message().find("x-essgraph-dataset"), std::string::npos) << bad.error_message();
+  EXPECT_EQ(none, 0u);
+  EXPECT_EQ(stats().dataset_header_streams(), before + 2);
+}
+
 TEST_F(ServerE2E, CancelledStreamStopsAndCapsAreEnforced) {
   {
     grpc::ClientContext ctx;
