@@ -51,7 +51,7 @@ def sweep_table(out, prefix, paced):
     lines.append(row(["---"] * len(head)))
     names = [(c, f"{prefix}-c{c}") for c in SWEEP_C]
     if paced:
-        names.append(("64, plan budget 50 ms", f"{prefix}-c64-budget50"))
+        names.append(("64, plan budget 1000 ms (the old default)", f"{prefix}-c64-budget1000"))
         names.append(("64, 64 KiB window", f"{prefix}-c64-w64"))
     for c, name in names:
         r = load(out, name)
@@ -238,13 +238,13 @@ def svg_plot(out, path):
             y = ty(100)
             parts.append(f'<line x1="{ox}" x2="{ox + pw}" y1="{y:.1f}" y2="{y:.1f}" stroke="#999" stroke-dasharray="5,4"/>')
             parts.append(f'<text x="{ox + 6}" y="{y - 5:.1f}" fill="#777">goal: 100 ms</text>')
-        extra = load(out, "fps30-c64-budget50")
-        if extra:  # one more point: the 30-fps case at C = 64 with a 50 ms plan budget
+        extra = load(out, "fps30-c64-budget1000")
+        if extra:  # one more point: the 30-fps case at C = 64 with the old 1000 ms plan budget
             v = extra["frames_per_s"] if idx == 1 else extra["ttff_ms"]["p99"]
             parts.append(f'<circle cx="{tx(64):.1f}" cy="{ty(v):.1f}" r="5" fill="none" stroke="#d62728" stroke-width="2"/>')
             if idx == 2:
                 parts.append(f'<text x="{tx(64) - 8:.1f}" y="{ty(v) + 18:.1f}" text-anchor="end" fill="#d62728">'
-                             f'30 fps, 50 ms plan budget</text>')
+                             f'30 fps, 1000 ms plan budget</text>')
         for label, colour, pts in series:
             poly = " ".join(f"{tx(p[0]):.1f},{ty(p[idx]):.1f}" for p in pts)
             parts.append(f'<polyline points="{poly}" fill="none" stroke="{colour}" stroke-width="2"/>')

@@ -12,7 +12,7 @@
 # verbatim (the server's plan and frame caches then answer everything: the transport's ceiling).
 # Measured windows follow a warm-up (--warmup: the initial burst of C plans is not counted) except in
 # the soak, cancel and admission runs, which are about the whole run. budget: the 64 x 30 fps case with
-# a 50 ms plan search budget per request.
+# the old default plan search budget (1000 ms; the server's default is now 50 ms).
 # Runs (ONLY picks a subset): sweep (full-speed readers, C = 1 4 16 64 128), sweephot (the same with
 # identical requests), sweep30 (every stream read at 30 fps), slow (200 readers at 5 fps + 20 normal clients, and the 20 alone),
 # cancel (10,000 streams cancelled at random points), soak (3 minutes at 70 % of the sweep's capacity),
@@ -114,8 +114,8 @@ if want sweep || want sweephot || want sweep30 || want budget || want slow || wa
     done
   fi
   if want budget; then
-    # The goal's case again with a 50 ms plan search budget (requests may ask for less than the default).
-    load fps30-c64-budget50 "${MIX[@]}" --concurrency 64 --connections 8 --slow-readers 64 --slow-fps 30 --budget-ms 50 \
+    # The goal's case again with the old default plan search budget, 1000 ms (requests may ask for it).
+    load fps30-c64-budget1000 "${MIX[@]}" --concurrency 64 --connections 8 --slow-readers 64 --slow-fps 30 --budget-ms 1000 \
       --warmup "$(scaled 5)" --duration "$(scaled 30)"
   fi
   if want slow; then

@@ -103,6 +103,17 @@ spec:
             - "128"
             - --shutdown-grace
             - "25"
+            # Plan searches on as many threads as the CPU limit (below); they run at a lower priority
+            # than frame writing, so a burst of plans never stalls the streams in flight.
+            - --plan-threads
+            - "2"
+            # GOAWAY after 5 minutes (streams in flight get 30 s, three times a 10 s clip): clients
+            # that balance per connection (the headless Service's round robin) re-resolve and reach
+            # replicas added by the autoscaler; Envoy is unaffected.
+            - --max-connection-age
+            - "300"
+            - --max-connection-age-grace
+            - "30"
           ports:
             - name: grpc
               containerPort: 50051
@@ -120,10 +131,12 @@ spec:
             periodSeconds: 5
             timeoutSeconds: 3
             failureThreshold: 360
-          # readiness: out of the Services as soon as it is NOT_SERVING.
+          # readiness: out of the Services as soon as it is NOT_SERVING (asked for the synthesis
+          # service by name; the server reports it together with "").
           readinessProbe:
             grpc:
               port: 50051
+              service: essgraph.v1.EssGraph
             periodSeconds: 5
             timeoutSeconds: 3
             failureThreshold: 2
