@@ -483,8 +483,10 @@ StatusOr<Plan> PlanPath(const Dataset& ds, const BuiltGraph& g, const SynthesisI
   plan.start = committed.node;
   plan.start_motion = committed.w;
   const auto search_deadline = t0 + std::chrono::microseconds(static_cast<long long>(opt.budget_ms * 1000));
-  // Frame cap: the path at a tenth of the fastest speed, so a search that cannot advance ends.
-  const double frame_cap = std::min(1e6, 10.0 * ps.length / std::max(idx.max_speed, 1e-4) + 10 * opt.horizon_frames);
+  // Frame cap: the path at a quarter of the fastest speed (plus two horizons), so a search that cannot
+  // advance, or wanders off the path, ends with its error reported instead of growing a clip many
+  // times the path's natural length (such plans were 10x longer and took 0.5 s of greedy horizons).
+  const double frame_cap = std::min(1e6, 4.0 * ps.length / std::max(idx.max_speed, 1e-4) + 2 * opt.horizon_frames);
   while (!committed.finished) {
     if (opt.cancel && opt.cancel->load()) return CancelledError("search cancelled");
     if (committed.frames > frame_cap) {
