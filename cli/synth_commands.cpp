@@ -28,7 +28,7 @@ struct SynthArgs {
   std::string dataset; ///< override the dataset of a graph file
   LoadOptions load;
   std::string path_file, poses_file, out, format = "obj";
-  double budget_ms = 2000;
+  double budget_ms = 50;
   bool plant_feet = false;
 };
 
@@ -86,7 +86,10 @@ void RegisterSynthCommands(CLI::App& app) {
   cmd->add_option("--out", a->out, "output folder")->required();
   cmd->add_option("--format", a->format, "obj or ply")->check(CLI::IsMember({"obj", "ply"}));
   cmd->add_flag("--plant-feet", a->plant_feet, "experimental: pin planted feet in transitions (see docs/synthesis.md)");
-  cmd->add_option("--budget-ms", a->budget_ms, "search time budget in milliseconds (default 2000)")->check(CLI::PositiveNumber);
+  cmd->add_option("--budget-ms", a->budget_ms,
+                  "search budget in milliseconds of the reference machine, as a work budget: the same plan on any "
+                  "machine (default 50, as the service's)")
+      ->check(CLI::PositiveNumber);
   cmd->callback([a] {
     if (a->path_file.empty() == a->poses_file.empty()) return Fail(InvalidArgumentError("give exactly one of --path or --poses"));
     std::error_code ec;
@@ -96,8 +99,7 @@ void RegisterSynthCommands(CLI::App& app) {
     if (Status st = LoadInputs(*a, ds, g); !st.ok()) return Fail(st);
     auto idx = BuildSynthesisIndex(ds, g);
     if (!idx.ok()) return Fail(idx.status());
-    SearchOptions so;
-    so.budget_ms = a->budget_ms;
+    SearchOptions so = SearchOptionsForBudget(a->budget_ms);
     StatusOr<Plan> plan = InternalError("no plan");
     std::optional<PathConstraint> path;
     const std::string file = a->path_file.empty() ? a->poses_file : a->path_file;

@@ -60,7 +60,7 @@ void AddSynth(CLI::App& app, const ConnectionOptions& conn, Action& action) {
       ->check(CLI::Range(1, 30));
   cmd->add_option("--first", a->first, "output index of the first frame to receive");
   cmd->add_option("--count", a->count, "frames to receive from --first (default: to the end)");
-  cmd->add_option("--budget-ms", a->budget_ms, "plan search budget in milliseconds (default: the server's, 2000)")
+  cmd->add_option("--budget-ms", a->budget_ms, "plan search budget in milliseconds (default: the server's, 50)")
       ->check(CLI::PositiveNumber);
   cmd->callback([&conn, &action, a] { action = [&conn, a] { return RunSynth(conn, *a); }; });
 }

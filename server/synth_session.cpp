@@ -188,9 +188,10 @@ StatusOr<std::unique_ptr<SynthSession>> SynthSession::Create(std::shared_ptr<con
   if (req.encoding().encoding() == v1::FRAME_ENCODING_EDGEBREAKER)
     return InvalidArgumentError(
         "encoding: EDGEBREAKER reorders vertices; frames are sent with SEQUENTIAL_POINT_CLOUD only");
-  SearchOptions so;
-  so.budget_ms = req.search_budget_ms() > 0 ? std::min<double>(req.search_budget_ms(), limits.max_budget_ms)
-                                            : limits.default_budget_ms;
+  // A work budget (deterministic: the same request, the same plan, whatever the load; the plan cache
+  // and essgraph synth agree), with the wall clock only as a backstop.
+  SearchOptions so = SearchOptionsForBudget(
+      req.search_budget_ms() > 0 ? std::min<double>(req.search_budget_ms(), limits.max_budget_ms) : limits.default_budget_ms);
   so.cancel = cancel;
   StatusOr<Plan> plan = InternalError("no plan");
   std::optional<PathConstraint> path;

@@ -281,6 +281,7 @@ struct PathSearch {
 
   // Budget of the current horizon.
   Clock::time_point deadline;
+  std::uint64_t expansion_limit = std::numeric_limits<std::uint64_t>::max();  ///< of the current horizon
   bool out_of_budget = false;
   bool cancelled = false;
   bool truncated = false;
@@ -369,9 +370,13 @@ struct PathSearch {
 
   void expand(const PathState& s, std::uint32_t horizon) {
     if (out_of_budget) return;
-    if (++expansions % 128 == 0) {
-      // Out of time only once a leaf exists: past the deadline the search still completes its first
-      // (greedy, best-first) descent, so every horizon commits something.
+    // Out of budget only once a leaf exists: past it the search still completes its first (greedy,
+    // best-first) descent, so every horizon commits something.
+    if (++expansions >= expansion_limit && !best_steps.empty()) {
+      out_of_budget = true;
+      return;
+    }
+    if (expansions % 128 == 0) {
       if (opt.cancel && opt.cancel->load(std::memory_order_relaxed)) {
         cancelled = out_of_budget = true;
         return;
@@ -450,9 +455,15 @@ StatusOr<Plan> PlanPath(const Dataset& ds, const BuiltGraph& g, const SynthesisI
   bool have_start = false;
   double best_start = std::numeric_limits<double>::infinity();
   PathState committed;
-  const double horizon_budget_ms =
-      std::clamp(opt.budget_ms * (opt.commit_frames * std::max(idx.max_speed, 1e-3) * 0.6) / std::max(ps.length, 1e-3),
-                 5.0, opt.budget_ms);
+  // A horizon's share of the budget: the fraction of the path one commit covers at 60 % of the top
+  // speed (at least 5 ms / 1/16 of the expansions).
+  const double share = std::min(1.0, (opt.commit_frames * std::max(idx.max_speed, 1e-3) * 0.6) / std::max(ps.length, 1e-3));
+  const double horizon_budget_ms = std::clamp(opt.budget_ms * share, 5.0, opt.budget_ms);
+  const std::uint64_t horizon_expansions =
+      opt.max_expansions == 0 ? 0
+                              : std::clamp<std::uint64_t>(static_cast<std::uint64_t>(double(opt.max_expansions) * share),
+                                                          std::max<std::uint64_t>(1, opt.max_expansions / 16),
+                                                          opt.max_expansions);
   for (std::uint32_t f = 0; f < idx.n; f += 2) {
     if (first_label >= 0 && !idx.clip_has_label[first_label][idx.clip_of[f]]) continue;
     if (idx.successor[f] == kNoNode && g.graph.out_begin[f] == g.graph.out_begin[f + 1]) continue;
@@ -503,6 +514,12 @@ StatusOr<Plan> PlanPath(const Dataset& ds, const BuiltGraph& g, const SynthesisI
     // the budget however the path goes.
     ps.deadline = std::min(Clock::now() + std::chrono::microseconds(static_cast<long long>(horizon_budget_ms * 1000)),
                            search_deadline);
+    if (opt.max_expansions > 0) {
+      // The work budget: the horizon's share, and nothing more once the whole budget is spent.
+      ps.expansion_limit = ps.expansions >= opt.max_expansions
+                               ? ps.expansions
+                               : std::min(ps.expansions + horizon_expansions, std::uint64_t(opt.max_expansions));
+    }
     PathState root = committed;
     root.frames = 0;
     ps.expand(root, opt.horizon_frames);

@@ -171,6 +171,35 @@ TEST(Synthesis, BudgetTooSmallForAnySearchStillCompletesThePath) {
   EXPECT_LT(plan->path_error_mean_m, 1.0);
 }
 
+TEST(Synthesis, WorkBudgetGivesTheSamePlanEveryTime) {
+  // The budget is counted in expansions, not wall-clock time: however busy the machine, the same
+  // request gives the same plan (the service's plan cache and essgraph synth rely on it).
+  const auto& f = BuiltinFixture::Get();
+  auto path = ParsePathJson(R"({"points": [[0,0,0],[0,0,4],[2.5,0,8],[2.5,0,12]],
+      "behaviours": [{"label": "walk", "from_m": 0, "to_m": 4}, {"label": "run", "from_m": 4, "to_m": 13}]})");
+  ASSERT_TRUE(path.ok());
+  const SearchOptions so = SearchOptionsForBudget(10);
+  EXPECT_EQ(so.max_expansions, 1600u);
+  std::vector<Plan> plans;
+  for (int i = 0; i < 3; ++i) {
+    auto p = PlanPath(f.ds, f.g, f.idx, *path, so);
+    ASSERT_TRUE(p.ok()) << p.status().ToString();
+    plans.push_back(*p);
+  }
+  for (const Plan& p : plans) {
+    EXPECT_EQ(p.frames, plans[0].frames);
+    EXPECT_EQ(p.expansions, plans[0].expansions);
+    EXPECT_EQ(p.cost, plans[0].cost);
+    ASSERT_EQ(p.steps.size(), plans[0].steps.size());
+    for (std::size_t k = 0; k < p.steps.size(); ++k) {
+      EXPECT_EQ(p.steps[k].from, plans[0].steps[k].from);
+      EXPECT_EQ(p.steps[k].to, plans[0].steps[k].to);
+      EXPECT_EQ(p.steps[k].edge, plans[0].steps[k].edge);
+    }
+  }
+  EXPECT_FALSE(plans[0].optimal) << "1600 expansions do not finish this search";
+}
+
 TEST(Synthesis, CancelFlagStopsBothSearches) {
   const auto& f = BuiltinFixture::Get();
   std::atomic<bool> cancel{true};

@@ -11,6 +11,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <atomic>
 #include <cstdint>
 #include <string>
@@ -108,6 +109,10 @@ struct Plan {
 
 struct SearchOptions {
   double budget_ms = 2000;        ///< wall-clock budget for the whole search
+  /// Path search: a work budget, in search-node expansions (0: none). Unlike the wall clock it does
+  /// not depend on the machine or its load, so the same request gives the same plan everywhere; with
+  /// both set, whichever ends first ends the search. Pose plans are exact and ignore it.
+  std::uint64_t max_expansions = 0;
   std::uint32_t horizon_frames = 90;  ///< path search: plan this far ahead...
   std::uint32_t commit_frames = 30;   ///< ...then keep this much and search again
   std::uint32_t run_frames = 12;      ///< path search: original frames played between decisions
@@ -123,6 +128,22 @@ struct SearchOptions {
   double w_speed = 0.3;           ///< per frame, per m/s off the target speed
   const std::atomic<bool>* cancel = nullptr;
 };
+
+/// Expansions per millisecond of the path search on the reference machine (2 vCPU EPYC, one thread,
+/// built-in character; BENCHMARKS.md "Plan search budget"): how a budget in milliseconds becomes a
+/// work budget.
+inline constexpr double kSearchExpansionsPerMs = 160;
+
+/// Search options for a budget of `ms` milliseconds as a deterministic work budget: max_expansions =
+/// kSearchExpansionsPerMs x ms, so the same request gives the same plan on any machine and under any
+/// load; the wall clock (2 ms + 50 ms) only stops a search on a machine far slower or busier than
+/// the reference. Both essgraph synth and the service use it, so their plans agree.
+inline SearchOptions SearchOptionsForBudget(double ms) {
+  SearchOptions o;
+  o.max_expansions = static_cast<std::uint64_t>(std::max(1.0, ms * kSearchExpansionsPerMs));
+  o.budget_ms = 2 * ms + 50;
+  return o;
+}
 
 /// Plans a walk that follows `path` (validated against the dataset) with the requested behaviours.
 StatusOr<Plan> PlanPath(const Dataset& ds, const BuiltGraph& g, const SynthesisIndex& idx, const PathConstraint& path,
