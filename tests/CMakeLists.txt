@@ -43,12 +43,26 @@ gtest_discover_tests(essgraph_codec_tests
   PROPERTIES
     LABELS unit)
 
-# End to end: a real server in-process on a free loopback port (tests/e2e).
+# Where the binaries and the example constraint files are, for tests that run them (tests/common/subprocess.h).
+set(ESSGRAPH_PROCESS_TEST_DEFINITIONS
+  ESSGRAPH_SERVER_BIN="$<TARGET_FILE:essgraph-server>"
+  ESSGRAPH_CLIENT_BIN="$<TARGET_FILE:essgraph-client>"
+  ESSGRAPH_CLI_BIN="$<TARGET_FILE:essgraph>"
+  ESSGRAPH_EXAMPLES_DIR="${CMAKE_SOURCE_DIR}/docs/examples")
+
+# End to end (tests/e2e): a real server in-process on a free loopback port, and essgraph-server /
+# essgraph-client / essgraph subprocesses on loopback (helpers in tests/common). Golden wire messages live
+# in tests/e2e/golden and are regenerated with ESSGRAPH_REGENERATE_GOLDEN=1 (see tests/e2e/wire_golden_test.cpp).
 file(GLOB ESSGRAPH_E2E_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/e2e/*.cpp)
 add_executable(essgraph_e2e_tests ${ESSGRAPH_E2E_SOURCES})
 target_link_libraries(essgraph_e2e_tests PRIVATE essgraph::server essgraph::codec essgraph_client_health GTest::gtest
-                      GTest::gtest_main)
-target_compile_definitions(essgraph_e2e_tests PRIVATE ESSGRAPH_E2E_CACHE_DIR="${ESSGRAPH_TEST_DATA_DIR}/server-cache")
+                      GTest::gtest_main nlohmann_json::nlohmann_json)
+target_include_directories(essgraph_e2e_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/common)
+target_compile_definitions(essgraph_e2e_tests PRIVATE ${ESSGRAPH_PROCESS_TEST_DEFINITIONS}
+  ESSGRAPH_E2E_CACHE_DIR="${ESSGRAPH_TEST_DATA_DIR}/server-cache"
+  ESSGRAPH_E2E_WORK_DIR="${ESSGRAPH_TEST_DATA_DIR}/e2e-process"
+  ESSGRAPH_E2E_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/e2e/golden")
+add_dependencies(essgraph_e2e_tests essgraph-server essgraph-client essgraph)
 gtest_discover_tests(essgraph_e2e_tests
   DISCOVERY_MODE PRE_TEST
   PROPERTIES
@@ -60,14 +74,11 @@ gtest_discover_tests(essgraph_e2e_tests
 # builtin_default.esg; the full-scale runs are scripts/load_test.sh (BENCHMARKS.md).
 add_executable(essgraph_load_tests ${CMAKE_CURRENT_SOURCE_DIR}/load/load_test.cpp)
 target_link_libraries(essgraph_load_tests PRIVATE GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json essgraph_warnings)
-target_compile_definitions(essgraph_load_tests PRIVATE
-  ESSGRAPH_SERVER_BIN="$<TARGET_FILE:essgraph-server>"
+target_include_directories(essgraph_load_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/common)
+target_compile_definitions(essgraph_load_tests PRIVATE ${ESSGRAPH_PROCESS_TEST_DEFINITIONS}
   ESSGRAPH_LOAD_BIN="$<TARGET_FILE:essgraph-load>"
-  ESSGRAPH_CLIENT_BIN="$<TARGET_FILE:essgraph-client>"
-  ESSGRAPH_CLI_BIN="$<TARGET_FILE:essgraph>"
   ESSGRAPH_LOAD_TEST_DIR="${ESSGRAPH_TEST_DATA_DIR}/load-test"
-  ESSGRAPH_LOAD_SEED_GRAPH="${ESSGRAPH_TEST_DATA_DIR}/builtin_default.esg"
-  ESSGRAPH_EXAMPLES_DIR="${CMAKE_SOURCE_DIR}/docs/examples")
+  ESSGRAPH_LOAD_SEED_GRAPH="${ESSGRAPH_TEST_DATA_DIR}/builtin_default.esg")
 add_dependencies(essgraph_load_tests essgraph-server essgraph-load essgraph-client essgraph)
 gtest_discover_tests(essgraph_load_tests
   DISCOVERY_MODE PRE_TEST

@@ -9,10 +9,7 @@
 
 #include "codec/frame_codec.h"
 #include "essgraph/v1/essgraph.grpc.pb.h"
-#include "essgraph/dataset_file.h"
-#include "essgraph/dataset_loader.h"
-#include "essgraph/file_util.h"
-#include "server.h"
+#include "in_process_server.h"
 
 namespace essgraph::server {
 namespace {
@@ -21,49 +18,18 @@ class ServerE2E : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     ServerOptions o;
-    o.listen = "127.0.0.1:0";
-    o.cache_dir = std::string(ESSGRAPH_E2E_CACHE_DIR);
-    // Seed the server's cache with the graph the ctest fixture built (same dataset, same defaults),
-    // so the suite does not build it a second time; the server still verifies it before use.
-    {
-      const std::filesystem::path seed = std::filesystem::path(ESSGRAPH_E2E_CACHE_DIR).parent_path() / "builtin_default.esg";
-      auto ds = LoadDataset("builtin");
-      std::error_code ec;
-      std::filesystem::create_directories(o.cache_dir, ec);
-      const auto target = std::filesystem::path(o.cache_dir) / ("builtin-" + HexU64(DatasetContentHash(*ds)) + ".esg");
-      if (std::filesystem::exists(seed) && !std::filesystem::exists(target)) std::filesystem::copy_file(seed, target, ec);
-    }
     o.service.max_streams = 4;
-    auto s = EssGraphServer::Start(o);
+    auto s = inproc::StartSeededServer(o);
     ASSERT_TRUE(s.ok()) << s.status().ToString();
     server_ = std::move(*s).release();
-    channel_ = grpc::CreateChannel("127.0.0.1:" + std::to_string(server_->port()), grpc::InsecureChannelCredentials());
-    // Wait for the built-in graph (cached after the first run).
-    for (int i = 0; i < 1200 && !server_->registry().AllReady(); ++i)
-      std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    server_->UpdateHealth();
+    channel_ = inproc::ChannelTo(*server_);
   }
   static void TearDownTestSuite() {
     delete server_;
     server_ = nullptr;
   }
   std::unique_ptr<v1::EssGraph::Stub> Stub() { return v1::EssGraph::NewStub(channel_); }
-  static v1::SynthesizeRequest WalkRequest(double length = 5) {
-    v1::SynthesizeRequest r;
-    r.set_dataset("builtin");
-    auto* p = r.mutable_path();
-    for (double z : {0.0, length}) {
-      auto* pt = p->add_points();
-      pt->set_x(0);
-      pt->set_y(0);
-      pt->set_z(z);
-    }
-    auto* b = p->add_behaviours();
-    b->set_label("walk");
-    b->set_from_m(0);
-    b->set_to_m(length);
-    return r;
-  }
+  static v1::SynthesizeRequest WalkRequest(double length = 5) { return inproc::WalkRequest(length); }
   static EssGraphServer* server_;
   static std::shared_ptr<grpc::Channel> channel_;
 };

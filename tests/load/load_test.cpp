@@ -3,35 +3,24 @@
 // essgraph-load's --json report and `essgraph-client stats --json`, never on times.
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
-#include <fcntl.h>
-#include <signal.h>
-#include <spawn.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
-#include <array>
-#include <chrono>
-#include <cstdio>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
-#include <optional>
-#include <regex>
-#include <sstream>
 #include <string>
-#include <thread>
 #include <vector>
 
-extern char** environ;
+#include "subprocess.h"
 
 namespace {
 
 namespace fs = std::filesystem;
+using essgraph::proc::Run;
 using nlohmann::json;
 
-const std::string kServer = ESSGRAPH_SERVER_BIN;
+const essgraph::proc::Binaries kBin{ESSGRAPH_SERVER_BIN, ESSGRAPH_CLIENT_BIN, ESSGRAPH_CLI_BIN};
 const std::string kLoad = ESSGRAPH_LOAD_BIN;
-const std::string kClient = ESSGRAPH_CLIENT_BIN;
-const std::string kCli = ESSGRAPH_CLI_BIN;
 const fs::path kWork = ESSGRAPH_LOAD_TEST_DIR;   // cache and logs, in the build tree
 const fs::path kSeed = ESSGRAPH_LOAD_SEED_GRAPH;  // the ctest fixture's graph of the built-in character
 const fs::path kExamples = ESSGRAPH_EXAMPLES_DIR;
@@ -42,136 +31,22 @@ std::string PosesJson() { return (kExamples / "poses.json").string(); }
 /// Where the commands' stderr goes (one file per test process).
 fs::path CommandsLog() { return kWork / ("commands-" + std::to_string(getpid()) + ".log"); }
 
-struct Run {
-  int exit_code = -1;
-  std::string out;
-};
-
 /// Runs a shell command; stdout is captured, stderr appended to the test log.
-Run Shell(const std::string& cmd) {
-  Run r;
-  const std::string full = cmd + " 2>>" + CommandsLog().string();
-  FILE* p = popen(full.c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf{};
-  std::size_t n;
-  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
-  const int st = pclose(p);
-  r.exit_code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return r;
-}
+Run Shell(const std::string& cmd) { return essgraph::proc::Shell(cmd, CommandsLog()); }
 
-/// Copies the fixture's graph into the cache under the name the server looks for, so the server starts
-/// without the ~15 s build (when the seed is missing the server simply builds it the first time).
-void SeedCache(const fs::path& cache) {
-  std::error_code ec;
-  fs::create_directories(cache, ec);
-  if (!fs::exists(kSeed)) return;
-  const Run info = Shell(kCli + " dataset info builtin --json");
-  if (info.exit_code != 0) return;
-  const json j = json::parse(info.out, nullptr, false);
-  if (j.is_discarded() || !j.contains("content_hash")) return;
-  const fs::path target = cache / ("builtin-" + j["content_hash"].get<std::string>() + ".esg");
-  if (fs::exists(target)) return;
-  // Copy then rename: tests run in parallel (ctest -j) never see a half-written cache file.
-  const fs::path tmp = cache / (target.filename().string() + ".tmp" + std::to_string(getpid()));
-  fs::copy_file(kSeed, tmp, fs::copy_options::overwrite_existing, ec);
-  if (!ec) fs::rename(tmp, target, ec);
-}
-
-/// An essgraph-server subprocess on a free loopback port (port 0; the port is read from its log).
-class ServerProcess {
+/// An essgraph-server subprocess on a free loopback port, its cache (kWork/cache) seeded from the
+/// fixture's graph; one log per test process (ctest -j runs several servers at once).
+class ServerProcess : public essgraph::proc::ServerProcess {
  public:
-  explicit ServerProcess(std::vector<std::string> extra, const std::string& name) {
-    const fs::path cache = kWork / "cache";
-    SeedCache(cache);
-    // One log per test process (ctest -j runs several servers at once; the port is read from it).
-    log_ = kWork / (name + "-" + std::to_string(getpid()) + ".log");
-    std::vector<std::string> args{kServer, "--listen", "127.0.0.1:0", "--cache-dir", cache.string()};
-    args.insert(args.end(), extra.begin(), extra.end());
-    std::vector<char*> argv;
-    for (std::string& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    posix_spawn_file_actions_t fa;
-    posix_spawn_file_actions_init(&fa);
-    posix_spawn_file_actions_addopen(&fa, 1, log_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    posix_spawn_file_actions_adddup2(&fa, 1, 2);
-    if (posix_spawn(&pid_, kServer.c_str(), &fa, nullptr, argv.data(), environ) != 0) pid_ = -1;
-    posix_spawn_file_actions_destroy(&fa);
-  }
-  ~ServerProcess() { Stop(); }
-
-  /// Waits (bounded) for the port in the log, then for health SERVING. False on failure.
-  bool WaitReady() {
-    if (pid_ <= 0) return false;
-    const std::regex port_re(R"(\(port (\d+)\))");
-    for (int i = 0; i < 600 && port_ == 0; ++i) {
-      std::ifstream in(log_);
-      std::stringstream ss;
-      ss << in.rdbuf();
-      std::smatch m;
-      const std::string text = ss.str();
-      if (std::regex_search(text, m, port_re)) port_ = std::stoi(m[1]);
-      if (port_ == 0) std::this_thread::sleep_for(std::chrono::milliseconds(100));
-      if (!Alive()) return false;
-    }
-    if (port_ == 0) return false;
-    // The first start without a seed builds the graph (~15 s on 2 cores); bounded at 5 minutes.
-    for (int i = 0; i < 600; ++i) {
-      if (Shell(kClient + " --server " + address() + " health --deadline-s 2 >/dev/null").exit_code == 0) return true;
-      if (!Alive()) return false;
-      std::this_thread::sleep_for(std::chrono::milliseconds(500));
-    }
-    return false;
-  }
-
-  bool Alive() const { return pid_ > 0 && waitpid(pid_, nullptr, WNOHANG) == 0; }
-  std::string address() const { return "127.0.0.1:" + std::to_string(port_); }
-  pid_t pid() const { return pid_; }
-  const fs::path& log() const { return log_; }
-
-  /// SIGTERM and reap; the exit code (-1: killed or not running).
-  int Stop() {
-    if (pid_ <= 0) return -1;
-    kill(pid_, SIGTERM);
-    int st = 0;
-    for (int i = 0; i < 200; ++i) {
-      if (waitpid(pid_, &st, WNOHANG) == pid_) {
-        pid_ = -1;
-        return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    }
-    kill(pid_, SIGKILL);
-    waitpid(pid_, &st, 0);
-    pid_ = -1;
-    return -1;
-  }
-
-  /// `essgraph-client stats --json`.
-  std::optional<json> Stats() const {
-    const Run r = Shell(kClient + " --server " + address() + " stats --json --deadline-s 5");
-    if (r.exit_code != 0) return std::nullopt;
-    json j = json::parse(r.out, nullptr, false);
-    if (j.is_discarded()) return std::nullopt;
-    return j;
-  }
-
-  /// Polls open_streams until it is 0 (bounded: the server notices cancellations asynchronously).
-  std::int64_t OpenStreamsSettled() const {
-    std::int64_t open = -1;
-    for (int i = 0; i < 100; ++i) {
-      if (auto s = Stats()) open = (*s)["open_streams"].get<std::int64_t>();
-      if (open == 0) break;
-      std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    }
-    return open;
-  }
+  ServerProcess(std::vector<std::string> extra, const std::string& name)
+      : essgraph::proc::ServerProcess(kBin, Seeded(kWork / "cache"), kWork / (name + "-" + std::to_string(getpid()) + ".log"),
+                                         std::move(extra)) {}
 
  private:
-  pid_t pid_ = -1;
-  int port_ = 0;
-  fs::path log_;
+  static fs::path Seeded(const fs::path& cache) {
+    essgraph::proc::SeedCache(kBin, cache, kSeed, CommandsLog());
+    return cache;
+  }
 };
 
 /// Runs essgraph-load with --json against `server`; the parsed report (or a json null and a failure).
