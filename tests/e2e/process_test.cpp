@@ -1,0 +1,255 @@
+// Across processes on loopback: real essgraph-server subprocesses (tests/common/subprocess.h), the thin
+// essgraph-client and the offline essgraph tool.
+// - A clip streamed by the server and written by essgraph-client equals the same clip written offline by
+//   `essgraph synth`, vertex by vertex, within the quantisation bound.
+// - Two servers started together on one cache directory both build the same graph and leave exactly one
+//   valid graph file per dataset (no temporary files); a third server reuses the cache without building.
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "essgraph/dataset_file.h"
+#include "essgraph/dataset_loader.h"
+#include "essgraph/file_util.h"
+#include "essgraph/graph_build.h"
+#include "essgraph/graph_file.h"
+#include "essgraph/mesh_io.h"
+#include "in_process_server.h"
+#include "subprocess.h"
+
+namespace essgraph {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+const proc::Binaries kBin{ESSGRAPH_SERVER_BIN, ESSGRAPH_CLIENT_BIN, ESSGRAPH_CLI_BIN};
+const fs::path kExamples = ESSGRAPH_EXAMPLES_DIR;
+/// The ctest fixture's graph of the built-in character (build_builtin_graph).
+const fs::path kSeed = server::inproc::SeedGraph();
+
+/// A fresh folder for one test (the build tree's testdata/e2e-process/NAME; emptied first: ctest runs each
+/// test in a process of its own, never one test twice at once).
+fs::path FreshDir(const std::string& name) {
+  const fs::path d = fs::path(ESSGRAPH_E2E_WORK_DIR) / name;
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+std::string Quote(const fs::path& p) { return "'" + p.string() + "'"; }
+
+/// The "v x y z" lines of an OBJ file.
+std::vector<float> ObjVertices(const fs::path& file) {
+  std::vector<float> xyz;
+  std::ifstream in(file);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.size() < 2 || line[0] != 'v' || line[1] != ' ') continue;
+    float x, y, z;
+    if (std::sscanf(line.c_str() + 2, "%f %f %f", &x, &y, &z) == 3) xyz.insert(xyz.end(), {x, y, z});
+  }
+  return xyz;
+}
+
+json ReadJson(const fs::path& file) { return json::parse(proc::ReadText(file), nullptr, false); }
+
+std::size_t CountFiles(const fs::path& dir, const std::string& ext) {
+  std::size_t n = 0;
+  for (const auto& e : fs::directory_iterator(dir)) n += e.path().extension() == ext;
+  return n;
+}
+
+TEST(AcrossProcesses, StreamedClipEqualsTheOfflineClipWithinTheQuantisationBound) {
+  ASSERT_TRUE(fs::exists(kSeed)) << "the build_builtin_graph fixture did not run: " << kSeed;
+  const fs::path dir = FreshDir("cross");
+  const fs::path log = dir / "commands.log";
+  server::inproc::SeedBuiltinCache(dir / "cache");
+  proc::ServerProcess server(kBin, dir / "cache", dir / "server.log", {});
+  ASSERT_TRUE(server.WaitReady()) << "see " << server.log();
+  const fs::path path = kExamples / "walk_then_run.json";
+  // The path search is budget-limited (receding horizon): a budget far above what it needs (~75 ms here)
+  // on both sides, so that every horizon completes and both runs make the same plan (checked below).
+  const std::string budget = " --budget-ms 10000";
+  const fs::path streamed = dir / "streamed", offline = dir / "offline";
+  const proc::Run c = server.Client("synth --dataset builtin --path " + Quote(path) + " --out " + Quote(streamed) + budget);
+  ASSERT_EQ(c.exit_code, 0) << c.out << " (see " << server.log() << ".client-stderr)";
+  const proc::Run o = proc::Shell(kBin.cli + " synth " + Quote(kSeed) + " --path " + Quote(path) + " --out " + Quote(offline) + budget, log);
+  ASSERT_EQ(o.exit_code, 0) << o.out << " (see " << log << ")";
+
+  const json rs = ReadJson(streamed / "report.json"), ro = ReadJson(offline / "report.json");
+  ASSERT_TRUE(rs.is_object() && ro.is_object());
+  ASSERT_EQ(rs["segments"], ro["segments"])
+      << "the server and `essgraph synth` planned different clips for the same request (budget-limited search?); "
+         "frames cannot be compared. streamed: "
+      << rs["segments"].dump() << "\noffline: " << ro["segments"].dump();
+  ASSERT_EQ(rs["frames"], ro["frames"]);
+  EXPECT_EQ(rs["cost"], ro["cost"]);
+  EXPECT_EQ(rs["quantization_bits"], 14);
+  const std::uint32_t frames = ro["frames"];
+  ASSERT_GT(frames, 100u);
+  EXPECT_EQ(CountFiles(streamed, ".obj"), frames);
+  EXPECT_EQ(CountFiles(offline, ".obj"), frames);
+
+  // Bound per frame and axis: b = range / 2^14 (README, EncodingOptions), where range is the largest
+  // bounding-box extent of the frame in the clip coordinates it was encoded in. From the world frame:
+  // y is unchanged by the placement and a horizontal extent under any yaw is at most the diagonal of
+  // the world box's horizontal extents, so range <= max(extent_y, hypot(extent_x, extent_z)). Draco
+  // rounds to the nearest of 2^14 - 1 steps (error <= b / 2 per local axis) and the yaw mixes x and z,
+  // so the world error is <= sqrt(2) b / 2 < b per axis: each axis is held to b.
+  double worst = 0, worst_ratio = 0, min_bound = 1e300, max_bound = 0;
+  std::uint32_t worst_frame = 0;
+  for (std::uint32_t k = 0; k < frames; ++k) {
+    char name[32];
+    std::snprintf(name, sizeof name, "frame_%05u.obj", k);
+    const std::vector<float> a = ObjVertices(streamed / name), b = ObjVertices(offline / name);
+    ASSERT_EQ(a.size(), 3u * 3814u) << name;
+    ASSERT_EQ(a.size(), b.size()) << name;
+    double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
+    for (std::size_t i = 0; i < b.size(); ++i) lo[i % 3] = std::min(lo[i % 3], double(b[i])), hi[i % 3] = std::max(hi[i % 3], double(b[i]));
+    const double range = std::max(hi[1] - lo[1], std::hypot(hi[0] - lo[0], hi[2] - lo[2]));
+    const double bound = range / 16384.0;
+    min_bound = std::min(min_bound, bound);
+    max_bound = std::max(max_bound, bound);
+    double err = 0;
+    for (std::size_t i = 0; i < a.size(); ++i) err = std::max(err, double(std::abs(a[i] - b[i])));
+    ASSERT_LE(err, bound) << name << ": streamed vs offline, max per-axis error " << err * 1e6 << " um over the bound "
+                          << bound * 1e6 << " um";
+    if (err > worst) worst = err, worst_frame = k;
+    worst_ratio = std::max(worst_ratio, err / bound);
+  }
+  // The client's own figure (from the decoded local frames) is within the bound computed here.
+  EXPECT_LE(rs["stream"]["max_quantisation_error_m"].get<double>(), max_bound * (1 + 1e-9));
+  std::printf("[ measured ] %u frames: max per-axis error %.1f um (frame %u); bound %.1f-%.1f um (client's: %.1f um); "
+              "worst error/bound %.2f\n",
+              frames, worst * 1e6, worst_frame, min_bound * 1e6, max_bound * 1e6,
+              rs["stream"]["max_quantisation_error_m"].get<double>() * 1e6, worst_ratio);
+  EXPECT_GT(worst, 0.0) << "frames are quantised: some error is expected (are the two runs reading the same files?)";
+  EXPECT_EQ(server.Stop(), 0);
+  // The two clips are ~110 MB of OBJ: kept only when something failed.
+  if (!::testing::Test::HasFailure()) {
+    fs::remove_all(streamed);
+    fs::remove_all(offline);
+  }
+}
+
+// ---------------------------------------------------------------------------------------------------
+
+/// A small dataset (the built-in walk and run clips, 106 frames, written as binary PLY, exact) whose graph
+/// builds in a few seconds, and the servers' datasets config naming it "tiny".
+fs::path MakeTinyDataset(const fs::path& dir) {
+  auto builtin = LoadDataset("builtin");
+  EXPECT_TRUE(builtin.ok()) << builtin.status().ToString();
+  json clips = json::array();
+  for (const Clip& clip : builtin->clips) {
+    if (clip.name != "walk" && clip.name != "run") continue;
+    const fs::path out = dir / "tiny" / clip.name;
+    fs::create_directories(out);
+    for (std::uint32_t f = 0; f < clip.num_frames; ++f) {
+      char name[32];
+      std::snprintf(name, sizeof name, "frame_%05u.ply", f);
+      const Status st = WriteMeshFile(out / name, builtin->topology, clip.frame(f), MeshFormat::kPly);
+      EXPECT_TRUE(st.ok()) << st.ToString();
+    }
+    clips.push_back({{"name", clip.name}, {"frames", clip.name}, {"labels", clip.labels}, {"cyclic", clip.cyclic}});
+  }
+  std::ofstream(dir / "tiny" / "manifest.json")
+      << json({{"name", "tiny"}, {"units", "m"}, {"up", "y"}, {"fps", 30}, {"clips", clips}}).dump(2);
+  const fs::path config = dir / "datasets.json";
+  std::ofstream(config) << json({{"datasets", {{{"name", "tiny"}, {"spec", "tiny/manifest.json"}}}}}).dump(2);
+  return config;
+}
+
+std::size_t Count(const std::string& text, const std::string& needle) {
+  std::size_t n = 0;
+  for (std::size_t p = text.find(needle); p != std::string::npos; p = text.find(needle, p + 1)) ++n;
+  return n;
+}
+
+/// The graph file `file` is what the registry accepts for `spec` (readable, same content hash and frame
+/// counts, default parameters): the server's own check. Empty string when valid, else why not.
+std::string CheckCacheFile(const fs::path& file, const std::string& name, const std::string& spec) {
+  auto g = ReadGraphFile(file);
+  if (!g.ok()) return g.status().ToString();
+  LoadOptions opt;
+  opt.name = name;
+  auto ds = LoadDataset(spec, opt);
+  if (!ds.ok()) return ds.status().ToString();
+  if (file.filename() != name + "-" + HexU64(DatasetContentHash(*ds)) + ".esg") return "unexpected file name " + file.filename().string();
+  std::vector<std::uint32_t> frames;
+  for (const Clip& c : ds->clips) frames.push_back(c.num_frames);
+  const Status st = CheckGraphMatches(*g, DatasetContentHash(*ds), frames, GraphBuildOptions().params);
+  return st.ok() ? "" : st.ToString();
+}
+
+TEST(AcrossProcesses, TwoServersOnOneCacheDirectoryLeaveOneValidGraphPerDatasetAndAThirdReusesIt) {
+  ASSERT_TRUE(fs::exists(kSeed)) << "the build_builtin_graph fixture did not run: " << kSeed;
+  const fs::path dir = FreshDir("shared-cache");
+  const fs::path config = MakeTinyDataset(dir);
+  const fs::path cache = dir / "cache";
+  // The built-in character is always served and takes ~17 s to build on 2 cores (twice that for two
+  // servers at once), so its graph is seeded; the cache holds no graph of "tiny", which both servers build.
+  server::inproc::SeedBuiltinCache(cache);
+  ASSERT_EQ(CountFiles(cache, ".esg"), 1u);
+  const std::vector<std::string> args{"--datasets", config.string()};
+  {
+    proc::ServerProcess a(kBin, cache, dir / "server-a.log", args), b(kBin, cache, dir / "server-b.log", args);
+    ASSERT_TRUE(a.WaitReady()) << "see " << a.log();
+    ASSERT_TRUE(b.WaitReady()) << "see " << b.log();
+    EXPECT_EQ(a.Stop(), 0);
+    EXPECT_EQ(b.Stop(), 0);
+    // Both really built "tiny" at the same time (otherwise this test would not exercise two writers).
+    for (const proc::ServerProcess* s : {&a, &b}) {
+      const std::string text = s->LogText();
+      EXPECT_EQ(Count(text, "dataset tiny: building the essential graph"), 1u) << s->log();
+      EXPECT_EQ(Count(text, "dataset tiny: graph built"), 1u) << s->log();
+      EXPECT_EQ(Count(text, "dataset builtin: graph loaded from cache"), 1u) << s->log();
+    }
+  }
+  // Exactly one graph file per dataset, nothing else (no temporary files of AtomicWriteFile, no
+  // leftovers), each one the registry accepts.
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(cache)) names.push_back(e.path().filename().string());
+  std::sort(names.begin(), names.end());
+  ASSERT_EQ(names.size(), 2u) << "cache holds: " << json(names).dump();
+  EXPECT_EQ(names[0].rfind("builtin-", 0), 0u) << names[0];
+  EXPECT_EQ(names[1].rfind("tiny-", 0), 0u) << names[1];
+  EXPECT_EQ(CheckCacheFile(cache / names[0], "builtin", "builtin"), "");
+  EXPECT_EQ(CheckCacheFile(cache / names[1], "tiny", (dir / "tiny" / "manifest.json").string()), "");
+  const std::string tiny_bytes = proc::ReadText(cache / names[1]);
+
+  // A third server on the same directory builds nothing: both graphs come from the cache.
+  proc::ServerProcess c(kBin, cache, dir / "server-c.log", args);
+  ASSERT_TRUE(c.WaitReady()) << "see " << c.log();
+  // It serves both, READY, under the content hashes the cache files are named by.
+  const proc::Run ds = c.Client("datasets --json");
+  ASSERT_EQ(ds.exit_code, 0);
+  const json listed = json::parse(ds.out, nullptr, false);
+  ASSERT_TRUE(listed.is_object() && listed["datasets"].size() == 2u) << ds.out;
+  for (const json& d : listed["datasets"]) {
+    EXPECT_EQ(d["graph"]["state"], "ready") << d.dump();
+    const std::string file = d["name"].get<std::string>() + "-" + d["content_hash"].get<std::string>() + ".esg";
+    EXPECT_TRUE(std::find(names.begin(), names.end(), file) != names.end()) << file;
+  }
+  EXPECT_EQ(c.Stop(), 0);
+  const std::string text = c.LogText();
+  EXPECT_EQ(Count(text, "dataset tiny: graph loaded from cache " + (cache / names[1]).string()), 1u) << c.log();
+  EXPECT_EQ(Count(text, "dataset builtin: graph loaded from cache " + (cache / names[0]).string()), 1u) << c.log();
+  EXPECT_EQ(Count(text, "building the essential graph"), 0u) << c.log();
+  EXPECT_EQ(Count(text, "; rebuilding"), 0u) << c.log();  // the registry's "cache ... refused / is stale (...); rebuilding"
+  EXPECT_EQ(proc::ReadText(cache / names[1]), tiny_bytes) << "the reused cache file was not rewritten";
+  std::size_t after = 0;
+  for ([[maybe_unused]] const auto& e : fs::directory_iterator(cache)) ++after;
+  EXPECT_EQ(after, 2u);
+}
+
+}  // namespace
+}  // namespace essgraph
