@@ -76,13 +76,14 @@ TEST(AcrossProcesses, StreamedClipEqualsTheOfflineClipWithinTheQuantisationBound
   proc::ServerProcess server(kBin, dir / "cache", dir / "server.log", {});
   ASSERT_TRUE(server.WaitReady()) << "see " << server.log();
   const fs::path path = kExamples / "walk_then_run.json";
-  // The path search is budget-limited (receding horizon): a budget far above what it needs (~75 ms here)
-  // on both sides, so that every horizon completes and both runs make the same plan (checked below).
+  // Budgets are work budgets (SearchOptionsForBudget), so both sides make the same plan for the same
+  // budget; a large one also keeps the wall-clock backstop (2x + 50 ms) out of reach on a loaded
+  // machine. The plans are checked to be equal below.
   const std::string budget = " --budget-ms 10000";
   const fs::path streamed = dir / "streamed", offline = dir / "offline";
   const proc::Run c = server.Client("synth --dataset builtin --path " + Quote(path) + " --out " + Quote(streamed) + budget);
   ASSERT_EQ(c.exit_code, 0) << c.out << " (see " << server.log() << ".client-stderr)";
-  const proc::Run o = proc::Shell(kBin.cli + " synth " + Quote(kSeed) + " --path " + Quote(path) + " --out " + Quote(offline) + budget, log);
+  const proc::Run o = proc::Shell(kBin.cli + " synth " + Quote(kSeed) + " --dataset builtin --path " + Quote(path) + " --out " + Quote(offline) + budget, log);
   ASSERT_EQ(o.exit_code, 0) << o.out << " (see " << log << ")";
 
   const json rs = ReadJson(streamed / "report.json"), ro = ReadJson(offline / "report.json");

@@ -4,21 +4,17 @@
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 
-#include <filesystem>
 #include <future>
 #include <thread>
 
-#include "essgraph/dataset_file.h"
-#include "essgraph/dataset_loader.h"
-#include "essgraph/file_util.h"
 #include "essgraph/v1/essgraph.grpc.pb.h"
 #include "grpc/health/v1/health.grpc.pb.h"
+#include "in_process_server.h"
 #include "server.h"
 
 namespace essgraph::server {
 namespace {
 
-namespace fs = std::filesystem;
 namespace health = grpc::health::v1;
 
 health::HealthCheckResponse::ServingStatus Health(const std::shared_ptr<grpc::Channel>& ch, const std::string& service) {
@@ -31,37 +27,12 @@ health::HealthCheckResponse::ServingStatus Health(const std::shared_ptr<grpc::Ch
   return resp.status();
 }
 
-v1::SynthesizeRequest StraightWalk(double length_m) {
-  v1::SynthesizeRequest r;
-  r.set_dataset("builtin");
-  for (double z : {0.0, length_m}) {
-    auto* pt = r.mutable_path()->add_points();
-    pt->set_z(z);
-  }
-  return r;
-}
-
 TEST(ServerShutdown, RefusesNewStreamsAndLetsTheStreamInFlightFinish) {
   ServerOptions o;
-  o.listen = "127.0.0.1:0";
-  o.cache_dir = (fs::path(ESSGRAPH_E2E_CACHE_DIR).parent_path() / "shutdown-cache").string();
   o.shutdown_grace_s = 20;  // far longer than the stream needs: the test ends when the stream does
-  {
-    // Seed the cache with the fixture's graph (the server still verifies it).
-    const fs::path seed = fs::path(ESSGRAPH_E2E_CACHE_DIR).parent_path() / "builtin_default.esg";
-    auto ds = LoadDataset("builtin");
-    ASSERT_TRUE(ds.ok());
-    std::error_code ec;
-    fs::create_directories(o.cache_dir, ec);
-    const fs::path target = fs::path(o.cache_dir) / ("builtin-" + HexU64(DatasetContentHash(*ds)) + ".esg");
-    if (fs::exists(seed) && !fs::exists(target)) fs::copy_file(seed, target, ec);
-  }
-  auto started = EssGraphServer::Start(o);
+  auto started = inproc::StartSeededServer(o);
   ASSERT_TRUE(started.ok()) << started.status().ToString();
   std::unique_ptr<EssGraphServer> server = std::move(*started);
-  for (int i = 0; i < 1800 && !server->registry().AllReady(); ++i)
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  server->UpdateHealth();
   const std::string target = "127.0.0.1:" + std::to_string(server->port());
   auto control = grpc::CreateChannel(target, grpc::InsecureChannelCredentials());
   EXPECT_EQ(Health(control, ""), health::HealthCheckResponse::SERVING);
@@ -76,7 +47,7 @@ TEST(ServerShutdown, RefusesNewStreamsAndLetsTheStreamInFlightFinish) {
   auto slow = grpc::CreateCustomChannel(target, grpc::InsecureChannelCredentials(), args);
   auto stub = v1::EssGraph::NewStub(slow);
   grpc::ClientContext ctx;
-  auto reader = stub->Synthesize(&ctx, StraightWalk(20));
+  auto reader = stub->Synthesize(&ctx, inproc::WalkRequest(20));
   v1::SynthesizeResponse msg;
   ASSERT_TRUE(reader->Read(&msg));
   ASSERT_TRUE(msg.has_header());
@@ -95,7 +66,7 @@ TEST(ServerShutdown, RefusesNewStreamsAndLetsTheStreamInFlightFinish) {
   EXPECT_TRUE(not_serving);
   {
     grpc::ClientContext c2;
-    auto r2 = v1::EssGraph::NewStub(control)->Synthesize(&c2, StraightWalk(3));
+    auto r2 = v1::EssGraph::NewStub(control)->Synthesize(&c2, inproc::WalkRequest(3));
     v1::SynthesizeResponse m2;
     EXPECT_FALSE(r2->Read(&m2));
     const grpc::Status st = r2->Finish();
