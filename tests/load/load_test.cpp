@@ -78,6 +78,8 @@ ServerProcess* LoadTest::server_ = nullptr;
 bool LoadTest::ready_ = false;
 
 TEST_F(LoadTest, BoundedRequestsOverTwoConnectionsAllSucceed) {
+  const auto before = server_->Stats();
+  ASSERT_TRUE(before);
   const json j = Load(*server_, "--path " + PathJson() + " --poses " + PosesJson() + " --concurrency 8 --connections 2 --requests 32");
   ASSERT_TRUE(j.is_object());
   EXPECT_EQ(j["ok"], 32);
@@ -94,6 +96,10 @@ TEST_F(LoadTest, BoundedRequestsOverTwoConnectionsAllSucceed) {
   EXPECT_GT(j["rss_start_bytes"].get<std::int64_t>(), 0);
   EXPECT_GT(j["rss_end_bytes"].get<std::int64_t>(), 0);
   EXPECT_EQ(server_->OpenStreamsSettled(), 0);
+  // Every stream named its dataset in the routing header (x-essgraph-dataset, for Envoy's ring hash).
+  const auto after = server_->Stats();
+  ASSERT_TRUE(after);
+  EXPECT_EQ((*after)["dataset_header_streams"].get<std::int64_t>() - (*before)["dataset_header_streams"].get<std::int64_t>(), 32);
 }
 
 TEST_F(LoadTest, DecodeAndFrameRangeCountEveryFrame) {
