@@ -387,6 +387,9 @@ struct PathSearch {
         best = total;
         best_steps = current;
       }
+      // Past the deadline the first leaf is all a horizon gets: stop now, not at the next sampled check
+      // (up to 127 expansions later, which made a 50 ms search take 200+ ms on a 3000-frame graph).
+      if (Clock::now() > deadline) out_of_budget = true;
       return;
     }
     std::vector<Child> children;
