@@ -55,9 +55,9 @@ class PlanCache {
 };
 
 struct SessionLimits {
-  /// Plan search budget of a request that does not ask for one. 50 ms: on varied walk-then-run paths
-  /// of the built-in character, plans as good as with 1000 ms (BENCHMARKS.md, "Plan search budget")
-  /// and the first frame within the latency goal under load.
+  /// Plan search budget of a request that does not ask for one (a work budget: SearchOptionsForBudget).
+  /// 50 ms: a worst case near 50 ms, so the first frame meets the latency goal under load, for 0.1 m
+  /// more mean path deviation than an unbounded search (BENCHMARKS.md, "Plan search budget").
   double default_budget_ms = 50;
   double max_budget_ms = 10000;
 };
