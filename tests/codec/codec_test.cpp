@@ -418,21 +418,29 @@ bool Regenerate() {
   return v != nullptr && std::string(v) == "1";
 }
 
-void CheckGolden(const std::string& name, const EncodedFrame& enc) {
+// Compares `enc` with the golden file `name` byte for byte (or writes it when regenerating) and returns
+// the stored bytes for a decoder-compatibility check; empty when regenerating or missing.
+std::vector<std::uint8_t> CompareGolden(const std::string& name, const EncodedFrame& enc) {
   const auto path = GoldenPath(name);
   if (Regenerate()) {
     std::filesystem::create_directories(path.parent_path());
     std::ofstream f(path, std::ios::binary | std::ios::trunc);
     f.write(reinterpret_cast<const char*>(enc.bytes.data()), std::streamsize(enc.bytes.size()));
-    ASSERT_TRUE(f.good()) << "cannot write " << path;
+    EXPECT_TRUE(f.good()) << "cannot write " << path;
     std::printf("[ golden   ] wrote %s (%zu bytes)\n", path.c_str(), enc.bytes.size());
-    return;
+    return {};
   }
   std::ifstream f(path, std::ios::binary);
-  ASSERT_TRUE(f.good()) << "missing golden file " << path << " (regenerate with ESSGRAPH_REGENERATE_GOLDEN=1)";
+  EXPECT_TRUE(f.good()) << "missing golden file " << path << " (regenerate with ESSGRAPH_REGENERATE_GOLDEN=1)";
   const std::vector<std::uint8_t> golden((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
   EXPECT_EQ(enc.bytes, golden) << name << ": encoding changed (" << enc.bytes.size() << " bytes vs " << golden.size()
                                << " golden); if intended, regenerate with ESSGRAPH_REGENERATE_GOLDEN=1 and review";
+  return golden;
+}
+
+void CheckGolden(const std::string& name, const EncodedFrame& enc) {
+  const std::vector<std::uint8_t> golden = CompareGolden(name, enc);
+  if (golden.empty()) return;
   // The stored bytes decode to the golden frame within the bound (decoder compatibility).
   const std::vector<float> frame = GoldenFrame();
   std::vector<float> out;
@@ -454,6 +462,354 @@ TEST(CodecGolden, SequentialPointCloud11Bits) {
   EncodedFrame enc;
   ASSERT_TRUE(EncodePositions(frame, std::uint32_t(frame.size() / 3), Bits(11), &enc).ok());
   CheckGolden("frame20_q11.drc", enc);
+}
+
+// ----- temporal grid -------------------------------------------------------------------------------
+
+// Frame t of a moving, deforming sphere: translated along z by `speed` m per frame (a walk in clip
+// coordinates) and breathing with the phase, so deltas are small but not zero.
+std::vector<float> MovingSphere(int t, double speed = 0.02) {
+  TestMesh m = DeformedSphere(24, 32, 0.05f * float(t));
+  for (std::size_t i = 2; i < m.xyz.size(); i += 3) m.xyz[i] += float(speed * t);
+  return m.xyz;
+}
+constexpr std::uint32_t kSphereVertices = 2 + 23 * 32;
+
+std::vector<std::int32_t> Quantised(const std::vector<float>& xyz, double step) {
+  std::vector<std::int32_t> q;
+  EXPECT_TRUE(QuantiseToGrid(xyz, step, &q).ok());
+  return q;
+}
+
+TEST(CodecTemporalGrid, QuantisationErrorIsAtMostHalfAStep) {
+  const std::vector<float> xyz = MovingSphere(3);
+  const double range = QuantisationRange(xyz);
+  for (int bits : {8, 11, 12, 14, 16, 20}) {
+    SCOPED_TRACE("bits " + std::to_string(bits));
+    const double step = GridStep(range, bits);
+    EXPECT_DOUBLE_EQ(step, range / std::pow(2.0, bits));
+    std::vector<float> back;
+    DequantiseGrid(Quantised(xyz, step), step, &back);
+    ASSERT_EQ(back.size(), xyz.size());
+    double worst = 0, allowed = 0;
+    for (std::size_t i = 0; i < xyz.size(); ++i) {
+      worst = std::max(worst, std::abs(double(back[i]) - xyz[i]) - 0.5 * step);
+      allowed = std::max(allowed, std::abs(double(xyz[i])) * 0x1p-24);  // float32 rounding of q * step
+    }
+    EXPECT_LE(worst, allowed);
+  }
+  EXPECT_EQ(GridStep(0, 14), 0.0);
+}
+
+TEST(CodecTemporalGrid, KeyframeAndDeltasRoundTripBitExactOnTheGrid) {
+  const double step = GridStep(2.0, 14);
+  std::vector<std::vector<std::int32_t>> q;
+  for (int t = 0; t < 4; ++t) q.push_back(Quantised(MovingSphere(t), step));
+  EncodedFrame enc;
+  ASSERT_TRUE(EncodeKeyframe(q[0], kSphereVertices, {}, &enc).ok());
+  StreamInfo info;
+  ASSERT_TRUE(InspectStream(enc.bytes, &info).ok());
+  EXPECT_TRUE(info.order_preserving);
+  EXPECT_EQ(info.num_points, kSphereVertices);
+  std::vector<std::int32_t> key;
+  ASSERT_TRUE(DecodeKeyframe(enc.bytes, kSphereVertices, &key).ok());
+  EXPECT_EQ(key, q[0]);
+  // First order from one predecessor, then either order from two.
+  int order = 0;
+  ASSERT_TRUE(EncodeDelta(q[1], q[0], {}, kSphereVertices, {}, &enc, &order).ok());
+  EXPECT_EQ(order, 1);
+  std::vector<std::int32_t> d1;
+  ASSERT_TRUE(DecodeDelta(enc.bytes, kSphereVertices, 1, q[0], {}, &d1).ok());
+  EXPECT_EQ(d1, q[1]);
+  for (int t = 2; t < 4; ++t) {
+    ASSERT_TRUE(EncodeDelta(q[t], q[t - 1], q[t - 2], kSphereVertices, {}, &enc, &order).ok());
+    ASSERT_TRUE(order == 1 || order == 2);
+    std::vector<std::int32_t> d;
+    ASSERT_TRUE(DecodeDelta(enc.bytes, kSphereVertices, order, q[t - 1], q[t - 2], &d).ok());
+    EXPECT_EQ(d, q[t]) << "frame " << t;
+  }
+  // Deterministic: the same grids give the same bytes.
+  EncodedFrame again;
+  int order2 = 0;
+  ASSERT_TRUE(EncodeDelta(q[3], q[2], q[1], kSphereVertices, {}, &again, &order2).ok());
+  EXPECT_EQ(again.bytes, enc.bytes);
+  EXPECT_EQ(order2, order);
+}
+
+TEST(CodecTemporalGrid, SecondOrderIsChosenOnlyWhenItIsSmaller) {
+  // Rigid motion at constant velocity: the second-order residual is exactly zero.
+  std::vector<std::vector<std::int32_t>> q(3, std::vector<std::int32_t>(300));
+  for (int t = 0; t < 3; ++t)
+    for (int i = 0; i < 300; ++i) q[t][i] = (i * 7919) % 5000 - 2500 + 37 * t * (1 + i % 3);
+  EncodedFrame first, chosen;
+  int order = 0;
+  ASSERT_TRUE(EncodeDelta(q[2], q[1], {}, 100, {}, &first, &order).ok());
+  ASSERT_TRUE(EncodeDelta(q[2], q[1], q[0], 100, {}, &chosen, &order).ok());
+  EXPECT_EQ(order, 2);
+  EXPECT_LT(chosen.bytes.size(), first.bytes.size());
+  // A still frame: the first-order residual is zero, the second-order one is not.
+  ASSERT_TRUE(EncodeDelta(q[1], q[1], q[0], 100, {}, &chosen, &order).ok());
+  EXPECT_EQ(order, 1);
+  std::vector<std::int32_t> d;
+  ASSERT_TRUE(DecodeDelta(chosen.bytes, 100, 1, q[1], {}, &d).ok());
+  EXPECT_EQ(d, q[1]);
+}
+
+TEST(CodecTemporalGrid, DeltaChainEqualsIndependentlyQuantisedFrames) {
+  // 90 frames as a stream would send them (keyframe every 30): what the receiver holds after each frame is
+  // exactly the grid of that frame quantised on its own, so nothing drifts, and deltas are much smaller
+  // than keyframes.
+  const int frames = 90;
+  const double step = GridStep(QuantisationRange(MovingSphere(0)), 14);
+  FrameStreamDecoder dec;
+  ASSERT_TRUE(dec.Start(FrameEncoding::kTemporalGrid, kSphereVertices, step).ok());
+  std::vector<std::int32_t> prev1, prev2;
+  std::size_t key_bytes = 0, delta_bytes = 0;
+  int keys = 0, second_order = 0;
+  bool prev_key = false;
+  std::vector<float> out;
+  for (int t = 0; t < frames; ++t) {
+    const std::vector<float> xyz = MovingSphere(t);
+    const std::vector<std::int32_t> q = Quantised(xyz, step);
+    const bool key = t % 30 == 0;
+    EncodedFrame enc;
+    int order = 0;
+    if (key) {
+      ASSERT_TRUE(EncodeKeyframe(q, kSphereVertices, {}, &enc).ok());
+      key_bytes += enc.bytes.size();
+      ++keys;
+    } else {
+      const bool second = t >= 2 && !prev_key;
+      ASSERT_TRUE(EncodeDelta(q, prev1, second ? std::span<const std::int32_t>(prev2) : std::span<const std::int32_t>(),
+                              kSphereVertices, {}, &enc, &order)
+                      .ok());
+      delta_bytes += enc.bytes.size();
+      second_order += order == 2;
+    }
+    const CodecStatus st = dec.Decode(enc.bytes, key, std::uint32_t(order), &out);
+    ASSERT_TRUE(st.ok()) << "frame " << t << ": " << st.ToString();
+    ASSERT_TRUE(std::equal(q.begin(), q.end(), dec.grid().begin(), dec.grid().end())) << "frame " << t;
+    for (std::size_t i = 0; i < xyz.size(); ++i)
+      ASSERT_LE(std::abs(double(out[i]) - xyz[i]), 0.5 * step + 1e-6) << "frame " << t << " value " << i;
+    EXPECT_EQ(dec.ErrorBound(14), 0.5 * step);
+    prev2 = prev1;
+    prev1 = q;
+    prev_key = key;
+  }
+  const double key_mean = double(key_bytes) / keys, delta_mean = double(delta_bytes) / (frames - keys);
+  std::printf("[ grid     ] keyframe %.0f bytes, delta %.0f bytes (%d of %d second order), raw %u bytes\n", key_mean,
+              delta_mean, second_order, frames - keys, kSphereVertices * 12);
+  EXPECT_LT(delta_mean * 1.5, key_mean);
+  EXPECT_GT(second_order, 0);
+}
+
+TEST(CodecTemporalGrid, EncoderRejectsBadInput) {
+  const std::vector<std::int32_t> q(30, 5);
+  EncodedFrame enc;
+  int order = 0;
+  EXPECT_EQ(EncodeKeyframe({}, 0, {}, &enc).code(), CodecCode::kInvalidArgument);
+  EXPECT_EQ(EncodeKeyframe(q, 11, {}, &enc).code(), CodecCode::kInvalidArgument);
+  std::vector<std::int32_t> big = q;
+  big[13] = kMaxGridValue + 1;
+  CodecStatus st = EncodeKeyframe(big, 10, {}, &enc);
+  EXPECT_EQ(st.code(), CodecCode::kInvalidArgument);
+  EXPECT_NE(st.message().find("vertex 4"), std::string::npos) << st.message();
+  EXPECT_EQ(EncodeDelta(q, big, {}, 10, {}, &enc, &order).code(), CodecCode::kInvalidArgument);
+  EXPECT_EQ(EncodeDelta(q, std::span(q).first(27), {}, 10, {}, &enc, &order).code(), CodecCode::kInvalidArgument);
+  EXPECT_EQ(EncodeDelta(q, q, std::span(q).first(3), 10, {}, &enc, &order).code(), CodecCode::kInvalidArgument);
+  EncodeOptions fast;
+  fast.encoding_speed = 11;
+  EXPECT_EQ(EncodeKeyframe(q, 10, fast, &enc).code(), CodecCode::kInvalidArgument);
+  // Quantisation: no grid, non-finite coordinates, coordinates beyond the int32 grid.
+  std::vector<std::int32_t> out;
+  const std::vector<float> xyz = {0.5f, 1.0f, -2.0f};
+  EXPECT_EQ(QuantiseToGrid(xyz, 0.0, &out).code(), CodecCode::kInvalidArgument);
+  EXPECT_EQ(QuantiseToGrid(xyz, std::nan(""), &out).code(), CodecCode::kInvalidArgument);
+  EXPECT_EQ(QuantiseToGrid(std::vector<float>{0, std::nanf(""), 0}, 0.001, &out).code(), CodecCode::kInvalidArgument);
+  st = QuantiseToGrid(xyz, 1e-9, &out);  // 2 m / 1 nm = 2e9 > 2^28
+  EXPECT_EQ(st.code(), CodecCode::kInvalidArgument);
+  EXPECT_NE(st.message().find("beyond the grid"), std::string::npos) << st.message();
+  ASSERT_TRUE(QuantiseToGrid(xyz, 0.25, &out).ok());
+  EXPECT_EQ(out, (std::vector<std::int32_t>{2, 4, -8}));
+}
+
+TEST(CodecTemporalGrid, CorruptTruncatedAndMismatchedBytesAreDataLoss) {
+  const double step = GridStep(2.0, 14);
+  const std::vector<std::int32_t> q0 = Quantised(MovingSphere(0), step), q1 = Quantised(MovingSphere(1), step);
+  EncodedFrame key, delta;
+  int order = 0;
+  ASSERT_TRUE(EncodeKeyframe(q0, kSphereVertices, {}, &key).ok());
+  ASSERT_TRUE(EncodeDelta(q1, q0, {}, kSphereVertices, {}, &delta, &order).ok());
+  std::vector<std::int32_t> out;
+  const AddressSpaceCap cap;
+  EXPECT_EQ(DecodeKeyframe({}, kSphereVertices, &out).code(), CodecCode::kDataLoss);
+  for (std::size_t len = 0; len < key.bytes.size(); ++len)
+    EXPECT_FALSE(DecodeKeyframe(std::span(key.bytes.data(), len), kSphereVertices, &out).ok()) << "prefix " << len;
+  for (std::size_t len = 0; len < delta.bytes.size(); ++len)
+    EXPECT_FALSE(DecodeDelta(std::span(delta.bytes.data(), len), kSphereVertices, 1, q0, {}, &out).ok()) << "prefix " << len;
+  // A count other than the topology's is refused from the header, before Draco allocates.
+  CodecStatus st = DecodeKeyframe(key.bytes, kSphereVertices + 1, &out);
+  EXPECT_EQ(st.code(), CodecCode::kDataLoss);
+  EXPECT_NE(st.message().find(std::to_string(kSphereVertices) + " vertices"), std::string::npos) << st.message();
+  EXPECT_EQ(DecodeDelta(delta.bytes, kSphereVertices - 1, 1, std::span(q0).first(q0.size() - 3), {}, &out).code(),
+            CodecCode::kDataLoss);
+  // Bad order, missing predecessors.
+  EXPECT_EQ(DecodeDelta(delta.bytes, kSphereVertices, 3, q0, q0, &out).code(), CodecCode::kDataLoss);
+  EXPECT_EQ(DecodeDelta(delta.bytes, kSphereVertices, 0, q0, q0, &out).code(), CodecCode::kDataLoss);
+  EXPECT_EQ(DecodeDelta(delta.bytes, kSphereVertices, 2, q0, {}, &out).code(), CodecCode::kDataLoss);
+  EXPECT_EQ(DecodeDelta(delta.bytes, kSphereVertices, 1, {}, {}, &out).code(), CodecCode::kDataLoss);
+  // A float point cloud is not a grid frame, a grid frame is not float positions, a mesh is neither.
+  const TestMesh m = DeformedSphere(24, 32);
+  EncodedFrame floats, mesh;
+  ASSERT_TRUE(EncodePositions(m.xyz, m.num_vertices, {}, &floats).ok());
+  ASSERT_TRUE(EncodeMeshEdgebreaker(m.xyz, m.num_vertices, m.triangles, {}, &mesh).ok());
+  st = DecodeKeyframe(floats.bytes, m.num_vertices, &out);
+  EXPECT_EQ(st.code(), CodecCode::kDataLoss);
+  EXPECT_NE(st.message().find("not a grid frame"), std::string::npos) << st.message();
+  EXPECT_EQ(DecodeKeyframe(mesh.bytes, m.num_vertices, &out).code(), CodecCode::kDataLoss);
+  std::vector<float> xyz;
+  st = DecodePositions(key.bytes, kSphereVertices, &xyz);
+  EXPECT_EQ(st.code(), CodecCode::kDataLoss);
+  EXPECT_NE(st.message().find("POSITION"), std::string::npos) << st.message();
+  // A delta that reconstructs beyond the grid (a corrupt stream or wrong predecessors) is refused, not
+  // wrapped around.
+  std::vector<std::int32_t> edge(q0.size(), kMaxGridValue);
+  EncodedFrame far;
+  ASSERT_TRUE(EncodeKeyframe(edge, kSphereVertices, {}, &far).ok());
+  st = DecodeDelta(far.bytes, kSphereVertices, 2, edge, std::vector<std::int32_t>(q0.size(), -kMaxGridValue), &out);
+  EXPECT_EQ(st.code(), CodecCode::kDataLoss);
+  EXPECT_NE(st.message().find("beyond the grid"), std::string::npos) << st.message();
+  // Random garbage, with and without a valid-looking header.
+  std::mt19937 rng(7);
+  for (int trial = 0; trial < 200; ++trial) {
+    std::vector<std::uint8_t> junk(rng() % 400);
+    for (auto& b : junk) b = std::uint8_t(rng());
+    if (trial % 2 == 0 && junk.size() >= 15) std::copy(key.bytes.begin(), key.bytes.begin() + 15, junk.begin());
+    if (DecodeKeyframe(junk, kSphereVertices, &out).ok()) {
+      EXPECT_EQ(out.size(), q0.size());  // improbable, but not a crash
+    }
+  }
+}
+
+TEST(CodecTemporalGrid, FuzzedByteFlipsNeverCrash) {
+  const double step = GridStep(2.0, 14);
+  const std::vector<std::int32_t> q0 = Quantised(MovingSphere(0), step), q1 = Quantised(MovingSphere(1), step),
+                                  q2 = Quantised(MovingSphere(2), step);
+  EncodedFrame key, delta;
+  int order = 0;
+  ASSERT_TRUE(EncodeKeyframe(q0, kSphereVertices, {}, &key).ok());
+  ASSERT_TRUE(EncodeDelta(q2, q1, q0, kSphereVertices, {}, &delta, &order).ok());
+  std::mt19937 rng(4242);
+  const AddressSpaceCap cap;
+  int errors = 0;
+  const int trials = 600;
+  std::vector<std::int32_t> out;
+  for (int trial = 0; trial < trials; ++trial) {
+    std::vector<std::uint8_t> bytes = trial % 2 ? key.bytes : delta.bytes;
+    const int flips = 1 + int(rng() % 4);
+    for (int f = 0; f < flips; ++f) {
+      const std::size_t pos = (trial % 4 < 2) ? rng() % std::min<std::size_t>(64, bytes.size()) : rng() % bytes.size();
+      bytes[pos] = std::uint8_t(rng());
+    }
+    const CodecStatus st = trial % 2 ? DecodeKeyframe(bytes, kSphereVertices, &out)
+                                     : DecodeDelta(bytes, kSphereVertices, order, q1, q0, &out);
+    if (!st.ok()) {
+      ++errors;
+      EXPECT_FALSE(st.message().empty());
+    } else {
+      ASSERT_EQ(out.size(), q0.size());
+      for (std::int32_t v : out) ASSERT_LE(std::abs(v), kMaxGridValue);
+    }
+  }
+  EXPECT_GT(errors, 0);
+  std::printf("[ fuzz     ] %d of %d corrupted grid frames refused, the rest decoded within the grid\n", errors, trials);
+}
+
+TEST(CodecTemporalGrid, StreamDecoderNeedsAKeyframeFirst) {
+  const double step = GridStep(2.0, 14);
+  const std::vector<std::int32_t> q0 = Quantised(MovingSphere(0), step), q1 = Quantised(MovingSphere(1), step),
+                                  q2 = Quantised(MovingSphere(2), step);
+  EncodedFrame key, d1, d2;
+  int order = 0;
+  ASSERT_TRUE(EncodeKeyframe(q0, kSphereVertices, {}, &key).ok());
+  ASSERT_TRUE(EncodeDelta(q1, q0, {}, kSphereVertices, {}, &d1, &order).ok());
+  // A second-order delta, forced, to check the decoder's bookkeeping of two predecessors.
+  std::vector<std::int32_t> r(q0.size());
+  for (std::size_t i = 0; i < r.size(); ++i) r[i] = q2[i] - 2 * q1[i] + q0[i];
+  ASSERT_TRUE(EncodeKeyframe(r, kSphereVertices, {}, &d2).ok());
+
+  FrameStreamDecoder dec;
+  std::vector<float> xyz;
+  EXPECT_EQ(dec.Decode(key.bytes, true, 0, &xyz).code(), CodecCode::kInvalidArgument);  // not started
+  ASSERT_TRUE(dec.Start(FrameEncoding::kTemporalGrid, kSphereVertices, step).ok());
+  CodecStatus st = dec.Decode(d1.bytes, false, 1, &xyz);
+  EXPECT_EQ(st.code(), CodecCode::kDataLoss);
+  EXPECT_NE(st.message().find("before any keyframe"), std::string::npos) << st.message();
+  ASSERT_TRUE(dec.Decode(key.bytes, true, 0, &xyz).ok());
+  EXPECT_EQ(dec.Decode(d2.bytes, false, 2, &xyz).code(), CodecCode::kDataLoss);  // only one frame behind
+  // The failed delta broke the chain: deltas are refused until the next keyframe.
+  EXPECT_EQ(dec.Decode(d1.bytes, false, 1, &xyz).code(), CodecCode::kDataLoss);
+  ASSERT_TRUE(dec.Decode(key.bytes, true, 0, &xyz).ok());
+  ASSERT_TRUE(dec.Decode(d1.bytes, false, 0, &xyz).ok());  // 0: first order
+  EXPECT_TRUE(std::equal(q1.begin(), q1.end(), dec.grid().begin(), dec.grid().end()));
+  EXPECT_EQ(dec.Decode(d1.bytes, false, 7, &xyz).code(), CodecCode::kDataLoss);
+  ASSERT_TRUE(dec.Decode(key.bytes, true, 0, &xyz).ok());
+  ASSERT_TRUE(dec.Decode(d1.bytes, false, 1, &xyz).ok());
+  ASSERT_TRUE(dec.Decode(d2.bytes, false, 2, &xyz).ok());
+  EXPECT_TRUE(std::equal(q2.begin(), q2.end(), dec.grid().begin(), dec.grid().end()));
+  // A wrong count is DATA_LOSS too, and resets the chain.
+  FrameStreamDecoder wrong;
+  ASSERT_TRUE(wrong.Start(FrameEncoding::kTemporalGrid, kSphereVertices + 1, step).ok());
+  EXPECT_EQ(wrong.Decode(key.bytes, true, 0, &xyz).code(), CodecCode::kDataLoss);
+  // What a header can announce: no grid step, edgebreaker, an unknown encoding, no vertices.
+  EXPECT_EQ(dec.Start(FrameEncoding::kTemporalGrid, kSphereVertices, 0.0).code(), CodecCode::kDataLoss);
+  EXPECT_EQ(dec.Start(FrameEncoding::kTemporalGrid, kSphereVertices, INFINITY).code(), CodecCode::kDataLoss);
+  EXPECT_EQ(dec.Start(FrameEncoding::kEdgebreaker, kSphereVertices, 0.0).code(), CodecCode::kDataLoss);
+  EXPECT_EQ(dec.Start(FrameEncoding(9), kSphereVertices, 0.0).code(), CodecCode::kDataLoss);
+  EXPECT_EQ(dec.Start(FrameEncoding::kTemporalGrid, 0, step).code(), CodecCode::kInvalidArgument);
+  // The sequential encoding through the same decoder: flags ignored, every frame stands alone.
+  const TestMesh m = DeformedSphere(24, 32);
+  EncodedFrame floats;
+  ASSERT_TRUE(EncodePositions(m.xyz, m.num_vertices, {}, &floats).ok());
+  ASSERT_TRUE(dec.Start(FrameEncoding::kSequentialPointCloud, m.num_vertices, 0.0).ok());
+  ASSERT_TRUE(dec.Decode(floats.bytes, false, 5, &xyz).ok());
+  EXPECT_TRUE(dec.grid().empty());
+  EXPECT_LE(MaxAbsError(xyz, m.xyz), dec.ErrorBound(14));
+  EXPECT_EQ(dec.Decode(key.bytes, true, 0, &xyz).code(), CodecCode::kDataLoss);  // a grid frame
+}
+
+// Golden: GoldenFrame and two later frames (every vertex moved by whole 1/64 m steps) on a grid of
+// 1/1024 m, so quantisation is exact on every platform and the bytes depend on Draco alone.
+std::vector<std::int32_t> GoldenGrid(int t) {
+  std::vector<float> xyz = GoldenFrame();
+  for (std::size_t i = 0; i < xyz.size(); ++i) xyz[i] += float(t * (1 + int(i % 3)) * ((i / 3) % 2 ? 1 : 2)) / 64.0f;
+  std::vector<std::int32_t> q;
+  EXPECT_TRUE(QuantiseToGrid(xyz, 1.0 / 1024, &q).ok());
+  return q;
+}
+
+TEST(CodecGolden, TemporalGridKeyframeAndDeltas) {
+  const std::vector<std::int32_t> q0 = GoldenGrid(0), q1 = GoldenGrid(1), q2 = GoldenGrid(2);
+  const std::uint32_t n = std::uint32_t(q0.size() / 3);
+  EncodedFrame key, d1, d2;
+  int order1 = 0, order2 = 0;
+  ASSERT_TRUE(EncodeKeyframe(q0, n, {}, &key).ok());
+  ASSERT_TRUE(EncodeDelta(q1, q0, {}, n, {}, &d1, &order1).ok());
+  ASSERT_TRUE(EncodeDelta(q2, q1, q0, n, {}, &d2, &order2).ok());
+  EXPECT_EQ(order2, 2);  // constant velocity: the second-order residual is zero
+  const std::vector<std::uint8_t> gk = CompareGolden("grid20_key.drc", key), g1 = CompareGolden("grid20_delta1.drc", d1),
+                                  g2 = CompareGolden("grid20_delta2.drc", d2);
+  if (gk.empty() || g1.empty() || g2.empty()) return;  // regenerating
+  // The stored bytes decode, as a stream, to exactly the three grids.
+  FrameStreamDecoder dec;
+  ASSERT_TRUE(dec.Start(FrameEncoding::kTemporalGrid, n, 1.0 / 1024).ok());
+  std::vector<float> xyz;
+  ASSERT_TRUE(dec.Decode(gk, true, 0, &xyz).ok());
+  EXPECT_TRUE(std::equal(q0.begin(), q0.end(), dec.grid().begin(), dec.grid().end()));
+  ASSERT_TRUE(dec.Decode(g1, false, 1, &xyz).ok());
+  EXPECT_TRUE(std::equal(q1.begin(), q1.end(), dec.grid().begin(), dec.grid().end()));
+  ASSERT_TRUE(dec.Decode(g2, false, 2, &xyz).ok());
+  EXPECT_TRUE(std::equal(q2.begin(), q2.end(), dec.grid().begin(), dec.grid().end()));
 }
 
 }  // namespace
