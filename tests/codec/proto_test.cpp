@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <google/protobuf/util/message_differencer.h>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -149,6 +150,57 @@ TEST(Proto, FrameRoundTripCarriesDecodableDraco) {
   v1::Frame world;
   world.set_index(0);
   EXPECT_FALSE(RoundTrip(world).has_placement());
+}
+
+TEST(Proto, TemporalGridFieldsRoundTrip) {
+  // The encoding's numbers are part of the contract (codec::FrameEncoding mirrors them).
+  EXPECT_EQ(int(v1::FRAME_ENCODING_TEMPORAL_GRID), 3);
+  EXPECT_EQ(int(essgraph::codec::FrameEncoding::kTemporalGrid), int(v1::FRAME_ENCODING_TEMPORAL_GRID));
+  EXPECT_EQ(int(essgraph::codec::FrameEncoding::kSequentialPointCloud), int(v1::FRAME_ENCODING_SEQUENTIAL_POINT_CLOUD));
+  v1::Header h = SampleHeader();
+  h.mutable_encoding()->set_encoding(v1::FRAME_ENCODING_TEMPORAL_GRID);
+  h.mutable_encoding()->set_keyframe_interval(30);
+  h.set_grid_step_m(0x1p-13);
+  const v1::Header hb = RoundTrip(h);
+  EXPECT_EQ(hb.encoding().encoding(), v1::FRAME_ENCODING_TEMPORAL_GRID);
+  EXPECT_EQ(hb.encoding().keyframe_interval(), 30u);
+  EXPECT_EQ(hb.grid_step_m(), 0x1p-13);
+
+  const std::vector<std::int32_t> q0 = {0, 1, 2, 3, 4, 5}, q1 = {1, 1, 2, 4, 4, 5};
+  essgraph::codec::EncodedFrame key, delta;
+  int order = 0;
+  ASSERT_TRUE(essgraph::codec::EncodeKeyframe(q0, 2, {}, &key).ok());
+  ASSERT_TRUE(essgraph::codec::EncodeDelta(q1, q0, {}, 2, {}, &delta, &order).ok());
+  v1::Frame k, d;
+  k.set_index(0);
+  k.set_draco(key.bytes.data(), key.bytes.size());
+  k.set_keyframe(true);
+  d.set_index(1);
+  d.set_draco(delta.bytes.data(), delta.bytes.size());
+  d.set_delta_order(std::uint32_t(order));
+  const v1::Frame kb = RoundTrip(k), db = RoundTrip(d);
+  EXPECT_TRUE(kb.keyframe());
+  EXPECT_EQ(kb.delta_order(), 0u);
+  EXPECT_FALSE(db.keyframe());
+  EXPECT_EQ(db.delta_order(), 1u);
+  // Frame.index and Frame.draco still come first on the wire (essgraph-load reads them without parsing).
+  v1::SynthesizeResponse r;
+  *r.mutable_frame() = d;
+  std::string wire;
+  ASSERT_TRUE(r.SerializeToString(&wire));
+  ASSERT_GT(wire.size(), 4u);
+  EXPECT_EQ(std::uint8_t(wire[0]), 0x12);  // SynthesizeResponse.frame
+  essgraph::codec::FrameStreamDecoder dec;
+  ASSERT_TRUE(dec.Start(essgraph::codec::FrameEncoding(hb.encoding().encoding()), 2, hb.grid_step_m()).ok());
+  std::vector<float> xyz;
+  for (const v1::Frame* f : {&kb, &db}) {
+    const std::string& bytes = f->draco();
+    ASSERT_TRUE(dec.Decode(std::span(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size()), f->keyframe(),
+                           f->delta_order(), &xyz)
+                    .ok());
+  }
+  EXPECT_TRUE(std::equal(q1.begin(), q1.end(), dec.grid().begin(), dec.grid().end()));
+  EXPECT_EQ(xyz[3], float(4 * 0x1p-13));
 }
 
 TEST(Proto, RequestOneofsAndOptionalPresence) {
