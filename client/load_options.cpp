@@ -18,8 +18,7 @@ using nlohmann::json;
 
 void ApplyCommon(std::uint32_t frames, std::uint32_t bits, std::uint32_t budget_ms,
                  v1::SynthesizeRequest* req) {
-  req->mutable_encoding()->set_quantization_bits(bits);
-  req->mutable_encoding()->set_encoding(v1::FRAME_ENCODING_SEQUENTIAL_POINT_CLOUD);
+  req->mutable_encoding()->set_quantization_bits(bits);  // encoding UNSPECIFIED: the server's default
   if (frames > 0) {
     req->mutable_range()->set_first(0);
     req->mutable_range()->set_count(frames);

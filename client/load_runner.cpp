@@ -21,6 +21,7 @@
 #include "client_common.h"
 #include "codec/frame_codec.h"
 #include "essgraph/v1/essgraph.grpc.pb.h"
+#include "frame_decode.h"
 
 namespace essgraph::load {
 namespace {
@@ -321,7 +322,9 @@ class StreamCall final : public grpc::ClientBidiReactor<grpc::ByteBuffer, grpc::
       Stream().plan.Add(h.search_ms());
       frame_count_ = h.frame_count();
       first_index_ = h.first_index();
-      vertex_count_ = h.vertex_count();
+      if (runner_->opt().decode && frame_count_ > 0) {
+        if (grpc::Status ds = client::StartDecoder(decoder_, h); !ds.ok()) return Abort(ds.error_message());
+      }
       if (cancel_at_ && *cancel_at_ == 0) return CancelOnPurpose();
       last_read_ = now;
       return Read(now);
@@ -350,10 +353,7 @@ class StreamCall final : public grpc::ClientBidiReactor<grpc::ByteBuffer, grpc::
     ++frames_;
     if (frames_ > frame_count_) return Abort("more frames than the header announced");
     if (runner_->opt().decode) {
-      const std::string& d = msg_.frame().draco();
-      const codec::CodecStatus cs =
-          codec::DecodePositions({reinterpret_cast<const std::uint8_t*>(d.data()), d.size()}, vertex_count_, &xyz_);
-      if (!cs.ok()) return Abort("frame " + std::to_string(f.index) + ": " + cs.message());
+      if (grpc::Status ds = client::DecodeFrame(decoder_, msg_.frame(), &xyz_); !ds.ok()) return Abort(ds.error_message());
       ++st.decoded;
     }
     if (cancel_at_ && *cancel_at_ > 0 && frames_ >= std::uint64_t(*cancel_at_)) return CancelOnPurpose();
@@ -464,10 +464,11 @@ class StreamCall final : public grpc::ClientBidiReactor<grpc::ByteBuffer, grpc::
   Clock::duration period_{};
   Clock::time_point t_start_, read_requested_, first_frame_at_, last_frame_at_, last_read_;
   bool got_header_ = false, measured_ = true;
-  std::uint32_t frame_count_ = 0, first_index_ = 0, vertex_count_ = 0;
+  std::uint32_t frame_count_ = 0, first_index_ = 0;
   std::uint64_t frames_ = 0;
   std::atomic<bool> intent_cancel_{false}, end_cancel_{false}, read_hold_released_{false};
   std::string protocol_error_;
+  codec::FrameStreamDecoder decoder_;  // --decode: the stream's decoder (keyframes and deltas)
   std::vector<float> xyz_;
 };
 

@@ -1,6 +1,7 @@
 // essgraph-client synth: build the request from the README's constraint files (refusing bad ones
 // before connecting), stream Synthesize, check the stream (header first, consecutive indices, the
-// announced frame count), decode and place every frame, write frames, report.json and trajectory.svg.
+// announced frame count), decode (either encoding, frame_decode.h) and place every frame, write frames,
+// report.json and trajectory.svg.
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -9,6 +10,7 @@
 #include "commands.h"
 #include "constraint_json.h"
 #include "essgraph/v1/essgraph.grpc.pb.h"
+#include "frame_decode.h"
 #include "frame_output.h"
 #include "progress.h"
 #include "synth_report.h"
@@ -30,8 +32,7 @@ grpc::Status BuildRequest(const SynthArgs& a, v1::SynthesizeRequest* req) {
   } else if (grpc::Status st = LoadPosesFile(a.poses_file, req->mutable_poses()); !st.ok()) {
     return st;
   }
-  req->mutable_encoding()->set_quantization_bits(a.bits);
-  req->mutable_encoding()->set_encoding(v1::FRAME_ENCODING_SEQUENTIAL_POINT_CLOUD);
+  req->mutable_encoding()->set_quantization_bits(a.bits);  // encoding UNSPECIFIED: the server's default
   if (a.first || a.count) {
     req->mutable_range()->set_first(a.first.value_or(0));
     req->mutable_range()->set_count(a.count.value_or(0));
@@ -49,7 +50,8 @@ grpc::Status PrepareOutput(const std::string& dir) {
 
 grpc::Status CheckHeader(const v1::Header& h) {
   if (h.encoding().encoding() == v1::FRAME_ENCODING_EDGEBREAKER)
-    return DataLoss("the server sent edgebreaker frames (vertex order lost); this client needs SEQUENTIAL_POINT_CLOUD");
+    return DataLoss("the server sent edgebreaker frames (vertex order lost); this client needs TEMPORAL_GRID or "
+                    "SEQUENTIAL_POINT_CLOUD");
   if (h.frame_count() > 0 && h.vertex_count() == 0) return DataLoss("header: vertex_count is 0");
   if (h.vertex_count() > kMaxVertices)
     return DataLoss("header: vertex_count " + std::to_string(h.vertex_count()) + " is over the client's limit");
@@ -80,7 +82,9 @@ class FrameSink {
     out_.trajectory_first_index = out_.header.root_trajectory_xz().empty() ? out_.header.first_index() : 0;
     const int bits = static_cast<int>(out_.header.encoding().quantization_bits());
     bits_ = bits > 0 ? bits : codec::kDefaultQuantisationBits;
-    return CheckHeader(out_.header);
+    if (grpc::Status st = CheckHeader(out_.header); !st.ok()) return st;
+    if (out_.header.frame_count() == 0) return grpc::Status::OK;
+    return StartDecoder(decoder_, out_.header);
   }
 
   grpc::Status Frame(const v1::SynthesizeResponse& msg) {
@@ -125,11 +129,8 @@ class FrameSink {
   }
 
   grpc::Status Decode(const v1::Frame& f) {
-    const auto* bytes = reinterpret_cast<const std::uint8_t*>(f.draco().data());
-    const codec::CodecStatus st = codec::DecodePositions({bytes, f.draco().size()}, out_.header.vertex_count(), &xyz_);
-    if (!st.ok()) return DataLoss("frame " + std::to_string(f.index()) + ": " + st.message());
-    out_.stream.max_quantisation_error_m =
-        std::max(out_.stream.max_quantisation_error_m, codec::MaxQuantisationError(codec::QuantisationRange(xyz_), bits_));
+    if (grpc::Status st = DecodeFrame(decoder_, f, &xyz_); !st.ok()) return st;
+    out_.stream.max_quantisation_error_m = std::max(out_.stream.max_quantisation_error_m, decoder_.ErrorBound(bits_));
     if (f.has_placement()) ApplyPlacement(f.placement(), xyz_);
     if (out_.header.root_trajectory_xz().empty()) AddCentroid();
     return grpc::Status::OK;
@@ -149,6 +150,7 @@ class FrameSink {
   std::optional<Clock::time_point> header_at_;
   OutputFormat format_;
   int bits_ = codec::kDefaultQuantisationBits;
+  codec::FrameStreamDecoder decoder_;
   std::vector<float> xyz_;
   StreamProgress progress_;
 };
