@@ -1,5 +1,6 @@
 #include "synth_session.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -12,7 +13,20 @@
 
 namespace essgraph::server {
 
-std::shared_ptr<const std::string> EncodedFrameCache::Get(std::uint64_t key) {
+std::size_t FrameCacheKeyHash::operator()(const FrameCacheKey& k) const {
+  std::uint64_t h = k.dataset * 0x9E3779B97F4A7C15ULL;
+  for (std::uint64_t v : {std::uint64_t(k.kind) << 8 | k.bits, k.frame, k.prev, k.prev2})
+    h = (h ^ v) * 0xBF58476D1CE4E5B9ULL ^ (h >> 29);
+  return static_cast<std::size_t>(h);
+}
+
+std::uint64_t LocalFrameIdOf(bool blended, std::uint32_t source, long long edge, std::uint32_t step) {
+  // Originals: the global frame id (< 2^32). Blends: top bit set, edge above 24 bits of step.
+  if (!blended) return source;
+  return (std::uint64_t(1) << 63) | (std::uint64_t(edge) << 24) | (step & 0xFFFFFFu);
+}
+
+std::shared_ptr<const CachedFrame> EncodedFrameCache::Get(const FrameCacheKey& key) {
   std::lock_guard<std::mutex> lock(mutex_);
   auto it = index_.find(key);
   if (it == index_.end()) {
@@ -24,14 +38,14 @@ std::shared_ptr<const std::string> EncodedFrameCache::Get(std::uint64_t key) {
   return it->second->second;
 }
 
-void EncodedFrameCache::Put(std::uint64_t key, std::shared_ptr<const std::string> bytes) {
+void EncodedFrameCache::Put(const FrameCacheKey& key, std::shared_ptr<const CachedFrame> frame) {
   std::lock_guard<std::mutex> lock(mutex_);
-  if (index_.count(key) || bytes->size() > budget_) return;
-  lru_.emplace_front(key, bytes);
+  if (index_.count(key) || frame->draco.size() > budget_) return;
+  lru_.emplace_front(key, frame);
   index_[key] = lru_.begin();
-  bytes_ += bytes->size();
+  bytes_ += frame->draco.size();
   while (bytes_ > budget_ && !lru_.empty()) {
-    bytes_ -= lru_.back().second->size();
+    bytes_ -= lru_.back().second->draco.size();
     index_.erase(lru_.back().first);
     lru_.pop_back();
   }
@@ -64,26 +78,48 @@ void PlanCache::Put(const std::string& key, std::shared_ptr<const Plan> plan) {
 
 namespace {
 
-std::uint64_t CacheKey(std::uint64_t dataset_hash, std::uint32_t frame, int bits) {
-  return dataset_hash * 0x9E3779B97F4A7C15ULL ^ (std::uint64_t(frame) << 8) ^ std::uint64_t(bits);
-}
-
 Status FromCodec(const codec::CodecStatus& s) {
   return {static_cast<StatusCode>(static_cast<int>(s.code())), s.message()};
 }
 
-StatusOr<std::string> Encode(const FramePositions& local, int bits) {
-  codec::EncodeOptions o;
-  o.quantization_bits = bits;
-  codec::EncodedFrame out;
-  const codec::CodecStatus st = codec::EncodePositions(std::span<const float>(local.data(), local.size()),
-                                                       static_cast<std::uint32_t>(local.rows()), o, &out);
+std::span<const float> Span(const FramePositions& p) { return {p.data(), static_cast<std::size_t>(p.size())}; }
+
+StatusOr<CachedFrame> Encoded(const codec::CodecStatus& st, const codec::EncodedFrame& enc, int order = 0) {
   if (!st.ok()) return FromCodec(st);
-  return std::string(out.bytes.begin(), out.bytes.end());
+  return CachedFrame{std::string(enc.bytes.begin(), enc.bytes.end()), static_cast<std::uint32_t>(order)};
 }
 
 
 }  // namespace
+
+DatasetGridInfo DatasetGrid(const ServingDataset& ds) {
+  // Once per dataset content (a few ms over every frame); bounded by the datasets a server serves.
+  static std::mutex mutex;
+  static std::unordered_map<std::uint64_t, DatasetGridInfo> memo;
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    if (auto it = memo.find(ds.content_hash); it != memo.end()) return it->second;
+  }
+  DatasetGridInfo g;
+  for (std::uint32_t f = 0; f < ds.dataset.num_frames(); ++f) {
+    const FrameView v = ds.dataset.frame(FrameId(f));
+    const std::span<const float> xyz(v.data(), static_cast<std::size_t>(v.size()));
+    g.extent_m = std::max(g.extent_m, codec::QuantisationRange(xyz));
+    for (float x : xyz) g.max_abs_m = std::max(g.max_abs_m, double(std::abs(x)));
+  }
+  std::lock_guard<std::mutex> lock(mutex);
+  memo.emplace(ds.content_hash, g);
+  return g;
+}
+
+int MaxGridBits(const DatasetGridInfo& g) {
+  if (!(g.extent_m > 0)) return 0;
+  int bits = 0;
+  while (bits < codec::kMaxQuantisationBits &&
+         2 * g.max_abs_m / codec::GridStep(g.extent_m, bits + 1) <= double(codec::kMaxGridValue))
+    ++bits;
+  return bits;
+}
 
 StatusOr<PathConstraint> PathFromProto(const v1::PathConstraint& p) {
   // Rebuild the documented JSON's semantics field for field, then reuse its validation.
@@ -185,9 +221,28 @@ StatusOr<std::unique_ptr<SynthSession>> SynthSession::Create(std::shared_ptr<con
   s->cache_ = cache;
   s->bits_ = req.encoding().quantization_bits() == 0 ? 14 : static_cast<int>(req.encoding().quantization_bits());
   if (s->bits_ < 1 || s->bits_ > 30) return InvalidArgumentError("encoding.quantization_bits must be in 1..30");
-  if (req.encoding().encoding() == v1::FRAME_ENCODING_EDGEBREAKER)
+  const v1::FrameEncoding asked = req.encoding().encoding();
+  if (asked == v1::FRAME_ENCODING_EDGEBREAKER)
     return InvalidArgumentError(
-        "encoding: EDGEBREAKER reorders vertices; frames are sent with SEQUENTIAL_POINT_CLOUD only");
+        "encoding: EDGEBREAKER reorders vertices; frames are sent with TEMPORAL_GRID or SEQUENTIAL_POINT_CLOUD only");
+  if (req.encoding().keyframe_interval() > 3600)
+    return InvalidArgumentError("encoding.keyframe_interval must be in 0..3600 frames");
+  // Everything but an explicit SEQUENTIAL_POINT_CLOUD (UNSPECIFIED, TEMPORAL_GRID, values this server
+  // does not know) gets the temporal grid when the dataset fits it at these bits.
+  if (asked != v1::FRAME_ENCODING_SEQUENTIAL_POINT_CLOUD) {
+    const DatasetGridInfo grid = DatasetGrid(*ds);
+    const int max_bits = MaxGridBits(grid);
+    if (s->bits_ <= max_bits) {
+      s->temporal_ = true;
+      s->grid_step_ = codec::GridStep(grid.extent_m, s->bits_);
+      s->keyframe_interval_ = req.encoding().keyframe_interval() > 0 ? req.encoding().keyframe_interval()
+                                                                     : std::max(1u, limits.default_keyframe_interval);
+    } else if (asked == v1::FRAME_ENCODING_TEMPORAL_GRID) {
+      return InvalidArgumentError("encoding: TEMPORAL_GRID holds this dataset at up to " + std::to_string(max_bits) +
+                                  " quantization_bits, not " + std::to_string(s->bits_) +
+                                  " (the int32 grid would overflow); use fewer bits or SEQUENTIAL_POINT_CLOUD");
+    }
+  }
   // A work budget (deterministic: the same request, the same plan, whatever the load; the plan cache
   // and essgraph synth agree), with the wall clock only as a backstop.
   SearchOptions so = SearchOptionsForBudget(
@@ -258,7 +313,14 @@ StatusOr<std::unique_ptr<SynthSession>> SynthSession::Create(std::shared_ptr<con
   h.set_dataset(ds->dataset.name);
   h.set_content_hash(ds->content_hash);
   h.mutable_encoding()->set_quantization_bits(s->bits_);
-  h.mutable_encoding()->set_encoding(v1::FRAME_ENCODING_SEQUENTIAL_POINT_CLOUD);
+  if (s->temporal_) {
+    h.mutable_encoding()->set_encoding(v1::FRAME_ENCODING_TEMPORAL_GRID);
+    h.mutable_encoding()->set_keyframe_interval(s->keyframe_interval_);
+    h.set_grid_step_m(s->grid_step_);
+  } else {
+    h.mutable_encoding()->set_encoding(v1::FRAME_ENCODING_SEQUENTIAL_POINT_CLOUD);
+  }
+  for (const PlanSegment& seg : plan->segments) s->segment_starts_.push_back(seg.start_index);
   for (const Eigen::Vector2d& p : PlanRootTrajectory(ds->graph, ds->index, *plan)) {
     h.add_root_trajectory_xz(static_cast<float>(p.x()));
     h.add_root_trajectory_xz(static_cast<float>(p.y()));
@@ -282,33 +344,102 @@ StatusOr<v1::Frame> SynthSession::Next() {
   pl->set_yaw_rad(f.placement.yaw());
   pl->set_x_m(f.placement.t.x());
   pl->set_z_m(f.placement.t.y());
-  if (!f.blended) {
-    // Original frames travel in their clip's own coordinates: one cached encoding per frame and bits.
-    const std::uint64_t key = CacheKey(ds_->content_hash, f.source, bits_);
-    std::shared_ptr<const std::string> bytes = cache_ ? cache_->Get(key) : nullptr;
-    if (!bytes) {
-      const FrameView local = ds_->dataset.frame(FrameId(f.source));
-      ESSGRAPH_ASSIGN_OR_RETURN(std::string enc, Encode(FramePositions(local), bits_));
-      bytes = std::make_shared<const std::string>(std::move(enc));
-      if (cache_) cache_->Put(key, bytes);
-    }
-    out.set_draco(*bytes);
+  // Original frames travel in their clip's own coordinates, blended frames in their target clip's: both
+  // are independent of the plan, so their encodings are cached (FrameCacheKey).
+  LocalFrame local;
+  local.id = LocalFrameIdOf(f.blended, f.source, f.edge, f.step);
+  local.blended = f.blended;
+  local.source = f.source;
+  local.edge = f.edge;
+  local.step = f.step;
+  local.yaw = pl->yaw_rad();
+  local.x = pl->x_m();
+  local.z = pl->z_m();
+  if (temporal_) {
+    ESSGRAPH_RETURN_IF_ERROR(EncodeTemporal(std::move(local), f.index, &out));
   } else {
-    // A blended frame in its target clip's coordinates depends only on (edge, step): cached too.
-    const std::uint64_t key = CacheKey(ds_->content_hash ^ 0xB1E4D00000000000ULL, static_cast<std::uint32_t>(f.edge) * 256u + f.step, bits_) ^
-                              (std::uint64_t(f.edge) << 40);
-    std::shared_ptr<const std::string> bytes = cache_ ? cache_->Get(key) : nullptr;
-    if (!bytes) {
-      ESSGRAPH_ASSIGN_OR_RETURN(FramePositions local, TransitionFrameLocal(ds_->dataset, ds_->graph, ds_->index,
-                                                                           *ds_->interpolation, static_cast<std::size_t>(f.edge), f.step));
-      ESSGRAPH_ASSIGN_OR_RETURN(std::string enc, Encode(local, bits_));
-      bytes = std::make_shared<const std::string>(std::move(enc));
-      if (cache_) cache_->Put(key, bytes);
-    }
-    out.set_draco(*bytes);
+    ESSGRAPH_RETURN_IF_ERROR(EncodeSequential(local, &out));
   }
   ++sent_;
   return out;
+}
+
+StatusOr<FramePositions> SynthSession::Positions(const LocalFrame& f) const {
+  if (!f.blended) return FramePositions(ds_->dataset.frame(FrameId(f.source)));
+  return TransitionFrameLocal(ds_->dataset, ds_->graph, ds_->index, *ds_->interpolation,
+                              static_cast<std::size_t>(f.edge), f.step);
+}
+
+StatusOr<std::shared_ptr<const CachedFrame>> SynthSession::Cached(
+    const FrameCacheKey& key, const std::function<StatusOr<CachedFrame>()>& encode) {
+  std::shared_ptr<const CachedFrame> frame = cache_ ? cache_->Get(key) : nullptr;
+  if (frame) return frame;
+  ESSGRAPH_ASSIGN_OR_RETURN(CachedFrame enc, encode());
+  frame = std::make_shared<const CachedFrame>(std::move(enc));
+  if (cache_) cache_->Put(key, frame);
+  return frame;
+}
+
+Status SynthSession::EncodeSequential(const LocalFrame& f, v1::Frame* out) {
+  const FrameCacheKey key{ds_->content_hash, FrameCacheKind::kSequential, static_cast<std::uint8_t>(bits_), f.id};
+  ESSGRAPH_ASSIGN_OR_RETURN(auto frame, Cached(key, [&]() -> StatusOr<CachedFrame> {
+    ESSGRAPH_ASSIGN_OR_RETURN(FramePositions local, Positions(f));
+    codec::EncodeOptions o;
+    o.quantization_bits = bits_;
+    codec::EncodedFrame enc;
+    const codec::CodecStatus st = codec::EncodePositions(Span(local), static_cast<std::uint32_t>(local.rows()), o, &enc);
+    return Encoded(st, enc);
+  }));
+  out->set_draco(frame->draco);
+  return Status::Ok();
+}
+
+Status SynthSession::Grid(LocalFrame& f) const {
+  if (f.has_grid) return Status::Ok();
+  ESSGRAPH_ASSIGN_OR_RETURN(FramePositions local, Positions(f));
+  if (codec::CodecStatus st = codec::QuantiseToGrid(Span(local), grid_step_, &f.grid); !st.ok()) return FromCodec(st);
+  f.has_grid = true;
+  return Status::Ok();
+}
+
+Status SynthSession::EncodeTemporal(LocalFrame f, std::uint32_t index, v1::Frame* out) {
+  // Keyframes: the stream's first frame (ranges), a segment start, a change of local coordinates (the
+  // placement differs: junctions, cyclic wraps), and keyframe_interval_ frames after the last one.
+  // Everything else is a delta within one segment in one local frame, which keeps its cache key a
+  // function of the frame (see FrameCacheKey). Second order only when the previous frame is a delta
+  // too: then both predecessors are in this frame's local coordinates.
+  const LocalFrame& prev = history_[0];
+  const bool moved = history_size_ == 0 || prev.yaw != f.yaw || prev.x != f.x || prev.z != f.z;
+  const bool segment_start = std::binary_search(segment_starts_.begin(), segment_starts_.end(), index);
+  f.keyframe = moved || segment_start || since_keyframe_ >= keyframe_interval_;
+  const bool second = !f.keyframe && history_size_ >= 2 && !prev.keyframe;
+  FrameCacheKey key{ds_->content_hash, f.keyframe ? FrameCacheKind::kGridKeyframe : FrameCacheKind::kGridDelta,
+                    static_cast<std::uint8_t>(bits_), f.id};
+  if (!f.keyframe) {
+    key.prev = prev.id;
+    key.prev2 = second ? history_[1].id : kNoFrame;
+  }
+  const auto nv = static_cast<std::uint32_t>(ds_->dataset.num_vertices());
+  ESSGRAPH_ASSIGN_OR_RETURN(auto frame, Cached(key, [&]() -> StatusOr<CachedFrame> {
+    ESSGRAPH_RETURN_IF_ERROR(Grid(f));
+    codec::EncodedFrame enc;
+    if (f.keyframe) return Encoded(codec::EncodeKeyframe(f.grid, nv, {}, &enc), enc);
+    ESSGRAPH_RETURN_IF_ERROR(Grid(history_[0]));
+    if (second) ESSGRAPH_RETURN_IF_ERROR(Grid(history_[1]));
+    int order = 1;
+    const codec::CodecStatus st = codec::EncodeDelta(
+        f.grid, history_[0].grid, second ? std::span<const std::int32_t>(history_[1].grid) : std::span<const std::int32_t>(),
+        nv, {}, &enc, &order);
+    return Encoded(st, enc, order);
+  }));
+  out->set_draco(frame->draco);
+  out->set_keyframe(f.keyframe);
+  out->set_delta_order(f.keyframe ? 0 : frame->delta_order);
+  since_keyframe_ = f.keyframe ? 1 : since_keyframe_ + 1;
+  history_[1] = std::move(history_[0]);
+  history_[0] = std::move(f);
+  history_size_ = std::min(history_size_ + 1, 2);
+  return Status::Ok();
 }
 
 }  // namespace essgraph::server

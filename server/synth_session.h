@@ -1,14 +1,17 @@
 // One Synthesize request as a plain object (no gRPC): validation of the wire request, the plan, the
-// header, then frames one at a time, each Draco-encoded in its clip's local frame plus a placement.
+// header, then frames one at a time, each Draco-encoded in its clip's local frame plus a placement:
+// TEMPORAL_GRID keyframes and deltas by default, SEQUENTIAL_POINT_CLOUD frames on request.
 #pragma once
 
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <list>
 #include <memory>
 #include <mutex>
 #include <optional>
 #include <unordered_map>
+#include <vector>
 
 #include "essgraph/motion_stream.h"
 #include "essgraph/status.h"
@@ -17,13 +20,46 @@
 
 namespace essgraph::server {
 
-/// Bounded cache of encoded original frames, keyed by (dataset hash, frame, bits): original frames are
-/// sent in their clip's own coordinates, so one encoding serves every stream that shows the frame.
+/// What a cached encoding is an encoding of. Frames are named in their own local coordinates by a
+/// LocalFrameId (LocalFrameIdOf): dataset frame f in its clip's coordinates, or step t of transition
+/// edge e in its target clip's coordinates; those are independent of where a plan puts them, so one
+/// encoding serves every stream that shows the frame.
+/// - kSequential: (frame, bits).
+/// - kGridKeyframe: (frame, bits) on the dataset's grid.
+/// - kGridDelta: (frame, previous frame of the stream, the one before it or kNoFrame, bits). The
+///   session sends a delta only within one segment in one local frame (SynthSession), so for an original
+///   frame f these are its clip's f-1 (and f-2), for a blend step t of edge e they are steps t-1 (and
+///   t-2) of e: the key is still a function of (frame, bits) and of whether second order was allowed.
+/// Every kind is bounded by the same byte budget (LRU).
+enum class FrameCacheKind : std::uint8_t { kSequential = 0, kGridKeyframe = 1, kGridDelta = 2 };
+inline constexpr std::uint64_t kNoFrame = ~std::uint64_t(0);
+
+struct FrameCacheKey {
+  std::uint64_t dataset = 0;  ///< content hash
+  FrameCacheKind kind = FrameCacheKind::kSequential;
+  std::uint8_t bits = 0;
+  std::uint64_t frame = kNoFrame, prev = kNoFrame, prev2 = kNoFrame;  ///< LocalFrameIds
+  bool operator==(const FrameCacheKey&) const = default;
+};
+struct FrameCacheKeyHash {
+  std::size_t operator()(const FrameCacheKey& k) const;
+};
+
+/// A dataset frame f (original) or step t of transition edge e (blended), as a LocalFrameId.
+std::uint64_t LocalFrameIdOf(bool blended, std::uint32_t source, long long edge, std::uint32_t step);
+
+/// One encoded frame: the Draco bytes, and for grid deltas the order the encoder chose (Frame.delta_order).
+struct CachedFrame {
+  std::string draco;
+  std::uint32_t delta_order = 0;
+};
+
+/// Bounded cache of encoded frames (FrameCacheKey above): LRU within a byte budget.
 class EncodedFrameCache {
  public:
   explicit EncodedFrameCache(std::size_t budget_bytes) : budget_(budget_bytes) {}
-  std::shared_ptr<const std::string> Get(std::uint64_t key);
-  void Put(std::uint64_t key, std::shared_ptr<const std::string> bytes);
+  std::shared_ptr<const CachedFrame> Get(const FrameCacheKey& key);
+  void Put(const FrameCacheKey& key, std::shared_ptr<const CachedFrame> frame);
   std::size_t bytes() const;
   std::uint64_t hits() const { return hits_; }
   std::uint64_t misses() const { return misses_; }
@@ -31,8 +67,8 @@ class EncodedFrameCache {
  private:
   std::size_t budget_;
   mutable std::mutex mutex_;
-  std::list<std::pair<std::uint64_t, std::shared_ptr<const std::string>>> lru_;
-  std::unordered_map<std::uint64_t, decltype(lru_)::iterator> index_;
+  std::list<std::pair<FrameCacheKey, std::shared_ptr<const CachedFrame>>> lru_;
+  std::unordered_map<FrameCacheKey, decltype(lru_)::iterator, FrameCacheKeyHash> index_;
   std::size_t bytes_ = 0;
   std::atomic<std::uint64_t> hits_{0}, misses_{0};
 };
@@ -60,7 +96,25 @@ struct SessionLimits {
   /// more mean path deviation than an unbounded search (BENCHMARKS.md, "Plan search budget").
   double default_budget_ms = 50;
   double max_budget_ms = 10000;
+  /// TEMPORAL_GRID: keyframe interval of a request that does not ask for one (frames). 30: one second
+  /// at 30 fps bounds what a client that loses its place must wait for, for about 1/30 of a keyframe's
+  /// extra bytes per frame (BENCHMARKS.md "Frame codec").
+  std::uint32_t default_keyframe_interval = 30;
 };
+
+/// What the temporal grid needs of a dataset: the largest single-frame bounding-box extent (the grid
+/// step is extent / 2^bits) and the largest |coordinate| of any frame in its clip's coordinates (whether
+/// the grid's int32 range holds the dataset at some bits). Computed once per dataset content.
+struct DatasetGridInfo {
+  double extent_m = 0;
+  double max_abs_m = 0;
+};
+DatasetGridInfo DatasetGrid(const ServingDataset& ds);
+/// Bits up to which the grid's int32 range holds every coordinate of the dataset: |x| / step stays
+/// within kMaxGridValue with a factor 2 of margin (blends in target coordinates place the source frame
+/// by the inverse junction alignment, a little outside the target clip's own coordinates). Above them
+/// an UNSPECIFIED request gets SEQUENTIAL_POINT_CLOUD and an explicit TEMPORAL_GRID is refused.
+int MaxGridBits(const DatasetGridInfo& grid);
 
 class SynthSession {
  public:
@@ -78,11 +132,39 @@ class SynthSession {
 
  private:
   SynthSession() = default;
+  /// A frame of this stream in its local coordinates (what LocalFrameIdOf names), with its grid once
+  /// computed: the temporal grid's delta needs the previous frames' grids, computed again only when
+  /// those frames came from the cache.
+  struct LocalFrame {
+    std::uint64_t id = kNoFrame;
+    bool blended = false;
+    std::uint32_t source = 0;
+    long long edge = -1;
+    std::uint32_t step = 0;
+    double yaw = 0, x = 0, z = 0;  ///< placement
+    bool keyframe = false;
+    bool has_grid = false;
+    std::vector<std::int32_t> grid;
+  };
+  StatusOr<FramePositions> Positions(const LocalFrame& f) const;
+  StatusOr<std::shared_ptr<const CachedFrame>> Cached(const FrameCacheKey& key,
+                                                      const std::function<StatusOr<CachedFrame>()>& encode);
+  Status EncodeSequential(const LocalFrame& f, v1::Frame* out);
+  Status EncodeTemporal(LocalFrame f, std::uint32_t index, v1::Frame* out);
+  Status Grid(LocalFrame& f) const;
+
   std::shared_ptr<const ServingDataset> ds_;
   EncodedFrameCache* cache_ = nullptr;
   std::optional<MotionStream> stream_;
   v1::Header header_;
   int bits_ = 14;
+  bool temporal_ = false;
+  double grid_step_ = 0;
+  std::uint32_t keyframe_interval_ = 30;
+  std::vector<std::uint32_t> segment_starts_;  ///< output indices, increasing
+  LocalFrame history_[2];                      ///< [0] the previous frame sent, [1] the one before
+  int history_size_ = 0;
+  std::uint32_t since_keyframe_ = 0;           ///< frames sent since the last keyframe
   std::uint32_t first_ = 0, count_ = 0, sent_ = 0;
   std::size_t constraint_size_ = 0;
 };
