@@ -15,3 +15,7 @@ endif()
 # The manifest names the clips in ESSGRAPH_SHARED_DATA; its graph is built once by hand (BENCHMARKS.md,
 # "Synthesis (issue 4)") into the same folder and reused by every run.
 configure_file(${CMAKE_CURRENT_SOURCE_DIR}/bandai3000.json.in ${CMAKE_BINARY_DIR}/testdata/bandai3000.json @ONLY)
+# stream_codec_bench runs the server's SynthSession (essgraph::server) on docs/examples/walk_then_run.json.
+if(TARGET stream_codec_bench AND TARGET essgraph::server)
+  target_link_libraries(stream_codec_bench PRIVATE essgraph::server essgraph::codec)
+endif()

@@ -10,7 +10,9 @@
 //   EB   Draco edgebreaker mesh (reorders vertices; comparison only), speed 5; EBSpeed: 0 / 10 at 14 bits
 //   Raw  float32 memcpy baseline (96 bits per vertex)
 // Experiments (not wire formats): ClipIntra / TemporalResidual encode the whole built-in walk clip frame
-// by frame vs as closed-loop residuals to the previous decoded frame (same error bound).
+// by frame vs as closed-loop residuals to the previous decoded frame (same error bound). The wire format
+// that came of it is the temporal grid (integer deltas on one fixed grid, exact), measured on a real
+// stream by bench/stream_codec_bench.
 // Counters: bits_per_vertex (payload only: with Seq the topology is sent once per stream, with EB it is
 // inside every frame), ratio_vs_raw, max_err_mm (max |decoded - input| over coordinates, in mm; EB
 // matched by nearest vertex), bound_mm (range / 2^bits).
