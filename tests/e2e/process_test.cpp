@@ -100,12 +100,22 @@ TEST(AcrossProcesses, StreamedClipEqualsTheOfflineClipWithinTheQuantisationBound
   EXPECT_EQ(CountFiles(streamed, ".obj"), frames);
   EXPECT_EQ(CountFiles(offline, ".obj"), frames);
 
-  // Bound per frame and axis: b = range / 2^14 (README, EncodingOptions), where range is the largest
-  // bounding-box extent of the frame in the clip coordinates it was encoded in. From the world frame:
-  // y is unchanged by the placement and a horizontal extent under any yaw is at most the diagonal of
-  // the world box's horizontal extents, so range <= max(extent_y, hypot(extent_x, extent_z)). Draco
-  // rounds to the nearest of 2^14 - 1 steps (error <= b / 2 per local axis) and the yaw mixes x and z,
-  // so the world error is <= sqrt(2) b / 2 < b per axis: each axis is held to b.
+  // The client asks for the server's default encoding, the temporal grid (README, EncodingOptions):
+  // every local coordinate is within step / 2 of the offline frame's, step = (largest single-frame
+  // bounding-box extent over the dataset) / 2^14, and the placement's yaw mixes x and z, so the world
+  // error is <= sqrt(2) step / 2 per axis (plus float32 rounding). Held to b = step, as the sequential
+  // encoding's frames were held to their own range / 2^14.
+  auto ds = LoadDataset("builtin");
+  ASSERT_TRUE(ds.ok());
+  double extent = 0;
+  for (std::uint32_t f = 0; f < ds->num_frames(); ++f) {
+    const FrameView v = ds->frame(FrameId(f));
+    double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
+    for (Eigen::Index i = 0; i < v.rows(); ++i)
+      for (int a = 0; a < 3; ++a) lo[a] = std::min(lo[a], double(v(i, a))), hi[a] = std::max(hi[a], double(v(i, a)));
+    for (int a = 0; a < 3; ++a) extent = std::max(extent, hi[a] - lo[a]);
+  }
+  const double step = extent / 16384.0;
   double worst = 0, worst_ratio = 0, min_bound = 1e300, max_bound = 0;
   std::uint32_t worst_frame = 0;
   for (std::uint32_t k = 0; k < frames; ++k) {
@@ -114,10 +124,7 @@ TEST(AcrossProcesses, StreamedClipEqualsTheOfflineClipWithinTheQuantisationBound
     const std::vector<float> a = ObjVertices(streamed / name), b = ObjVertices(offline / name);
     ASSERT_EQ(a.size(), 3u * 3814u) << name;
     ASSERT_EQ(a.size(), b.size()) << name;
-    double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
-    for (std::size_t i = 0; i < b.size(); ++i) lo[i % 3] = std::min(lo[i % 3], double(b[i])), hi[i % 3] = std::max(hi[i % 3], double(b[i]));
-    const double range = std::max(hi[1] - lo[1], std::hypot(hi[0] - lo[0], hi[2] - lo[2]));
-    const double bound = range / 16384.0;
+    const double bound = step;
     min_bound = std::min(min_bound, bound);
     max_bound = std::max(max_bound, bound);
     double err = 0;
@@ -129,6 +136,7 @@ TEST(AcrossProcesses, StreamedClipEqualsTheOfflineClipWithinTheQuantisationBound
   }
   // The client's own figure (from the decoded local frames) is within the bound computed here.
   EXPECT_LE(rs["stream"]["max_quantisation_error_m"].get<double>(), max_bound * (1 + 1e-9));
+  EXPECT_NEAR(rs["stream"]["max_quantisation_error_m"].get<double>(), step / 2, 1e-12) << "the grid's own bound";
   std::printf("[ measured ] %u frames: max per-axis error %.1f um (frame %u); bound %.1f-%.1f um (client's: %.1f um); "
               "worst error/bound %.2f\n",
               frames, worst * 1e6, worst_frame, min_bound * 1e6, max_bound * 1e6,

@@ -3,7 +3,9 @@
 // dynamic programme, so the plan does not depend on timing) against the in-process server. The raw bytes
 // of the first four stream messages (the Header, then Frames 0, 1, 2: Draco bytes, placement, source
 // frame, blend fields) are compared with tests/e2e/golden/*.binpb, which hold serialized
-// essgraph.v1.SynthesizeResponse messages.
+// essgraph.v1.SynthesizeResponse messages. Twice: with the encoding left to the server (TEMPORAL_GRID:
+// a keyframe, then deltas; poses_grid_*) and with SEQUENTIAL_POINT_CLOUD asked for (poses_*, the files
+// recorded before the temporal grid existed: that encoding's bytes have not moved).
 //
 // Non-deterministic fields: Header.search_ms (wall-clock time of the search) is the only one; it is
 // cleared (set to 0, i.e. absent on the wire) before comparing and in the golden file. Everything else in
@@ -48,7 +50,7 @@ namespace fs = std::filesystem;
 constexpr int kGoldenFrames = 3;
 
 /// docs/examples/poses.json: frame 20 at 0 s, frame 320 at 2 s, frame 80 at 4.5 s, tolerance 0.1 s.
-v1::SynthesizeRequest GoldenRequest() {
+v1::SynthesizeRequest GoldenRequest(v1::FrameEncoding encoding) {
   v1::SynthesizeRequest r;
   r.set_dataset("builtin");
   auto* p = r.mutable_poses();
@@ -59,6 +61,7 @@ v1::SynthesizeRequest GoldenRequest() {
   }
   p->set_tolerance_s(0.1);
   r.mutable_encoding()->set_quantization_bits(14);  // the default, spelled out
+  r.mutable_encoding()->set_encoding(encoding);
   r.set_search_budget_ms(10000);                    // the dynamic programme is exact; a budget never cuts it here
   return r;
 }
@@ -68,9 +71,10 @@ bool Regenerate() {
   return v != nullptr && std::string(v) == "1";
 }
 
-fs::path GoldenPath(int message) {
+/// `prefix` "poses_" (sequential point cloud) or "poses_grid_" (temporal grid).
+fs::path GoldenPath(const std::string& prefix, int message) {
   return fs::path(ESSGRAPH_E2E_GOLDEN_DIR) /
-         (message == 0 ? std::string("poses_header.binpb") : "poses_frame" + std::to_string(message - 1) + ".binpb");
+         (message == 0 ? prefix + "header.binpb" : prefix + "frame" + std::to_string(message - 1) + ".binpb");
 }
 
 std::string ToBytes(const grpc::ByteBuffer& bb) {
@@ -136,8 +140,8 @@ v1::SynthesizeResponse Canonical(const std::string& bytes, std::string* canonica
 std::string Describe(int message) { return message == 0 ? "header" : "frame " + std::to_string(message - 1); }
 
 /// Compares with (or, regenerating, writes) the golden file of stream message `message`.
-void CheckGolden(int message, const std::string& bytes) {
-  const fs::path path = GoldenPath(message);
+void CheckGolden(const std::string& prefix, int message, const std::string& bytes) {
+  const fs::path path = GoldenPath(prefix, message);
   if (Regenerate()) {
     fs::create_directories(path.parent_path());
     std::ofstream f(path, std::ios::binary | std::ios::trunc);
@@ -166,10 +170,11 @@ void CheckGolden(int message, const std::string& bytes) {
                 << report;
 }
 
-std::vector<float> Decode(const v1::Frame& f, std::uint32_t vertices) {
+/// The next frame of the stream `dec` decodes, in its local coordinates (as a client decodes it).
+std::vector<float> Decode(codec::FrameStreamDecoder& dec, const v1::Frame& f) {
   std::vector<float> xyz;
-  const auto st = codec::DecodePositions(
-      std::span(reinterpret_cast<const std::uint8_t*>(f.draco().data()), f.draco().size()), vertices, &xyz);
+  const auto st = dec.Decode(std::span(reinterpret_cast<const std::uint8_t*>(f.draco().data()), f.draco().size()),
+                             f.keyframe(), f.delta_order(), &xyz);
   EXPECT_TRUE(st.ok()) << st.ToString();
   return xyz;
 }
@@ -189,10 +194,10 @@ class WireGolden : public ::testing::Test {
 };
 EssGraphServer* WireGolden::server_ = nullptr;
 
-TEST_F(WireGolden, PosesRequestHeaderAndFirstFramesAreTheGoldenBytes) {
-  ASSERT_NE(server_, nullptr);
-  const v1::SynthesizeRequest req = GoldenRequest();
-  const RawStream raw = SynthesizeRaw(inproc::ChannelTo(*server_), req);
+void CheckGoldenStream(EssGraphServer* server, v1::FrameEncoding encoding, const std::string& prefix) {
+  ASSERT_NE(server, nullptr);
+  const v1::SynthesizeRequest req = GoldenRequest(encoding);
+  const RawStream raw = SynthesizeRaw(inproc::ChannelTo(*server), req);
   ASSERT_TRUE(raw.status.ok()) << raw.status.error_message();
   ASSERT_GE(raw.messages.size(), 1u + kGoldenFrames);
 
@@ -203,10 +208,12 @@ TEST_F(WireGolden, PosesRequestHeaderAndFirstFramesAreTheGoldenBytes) {
   // The stream is whole: every frame the header announces, in order, then OK.
   EXPECT_EQ(raw.messages.size(), 1u + h.frame_count());
   EXPECT_EQ(h.frame_count(), h.plan_frames());
-  EXPECT_EQ(h.vertex_count(), server_->registry().Ready("builtin").value()->dataset.num_vertices());
+  EXPECT_EQ(h.vertex_count(), server->registry().Ready("builtin").value()->dataset.num_vertices());
   EXPECT_EQ(h.encoding().quantization_bits(), 14u);
+  const bool grid = encoding != v1::FRAME_ENCODING_SEQUENTIAL_POINT_CLOUD;
+  EXPECT_EQ(h.encoding().encoding(), grid ? v1::FRAME_ENCODING_TEMPORAL_GRID : v1::FRAME_ENCODING_SEQUENTIAL_POINT_CLOUD);
   ASSERT_EQ(h.timing_error_frames_size(), 3);
-  CheckGolden(0, header_bytes);
+  CheckGolden(prefix, 0, header_bytes);
 
   std::vector<v1::Frame> frames;
   for (int k = 0; k < kGoldenFrames; ++k) {
@@ -214,13 +221,14 @@ TEST_F(WireGolden, PosesRequestHeaderAndFirstFramesAreTheGoldenBytes) {
     const v1::SynthesizeResponse m = Canonical(raw.messages[1 + k], &bytes);
     ASSERT_TRUE(m.has_frame());
     EXPECT_EQ(m.frame().index(), std::uint32_t(k));
-    CheckGolden(1 + k, bytes);
+    if (grid) EXPECT_EQ(m.frame().keyframe(), k == 0) << "frame " << k;
+    CheckGolden(prefix, 1 + k, bytes);
     frames.push_back(m.frame());
   }
 
   // The same request through the server's session object alone (no encoded-frame cache, no plan cache):
   // the same header and frame bytes.
-  auto ready = server_->registry().Ready("builtin");
+  auto ready = server->registry().Ready("builtin");
   ASSERT_TRUE(ready.ok());
   auto session = SynthSession::Create(*ready, req, /*cache=*/nullptr, SessionLimits());
   ASSERT_TRUE(session.ok()) << session.status().ToString();
@@ -238,9 +246,10 @@ TEST_F(WireGolden, PosesRequestHeaderAndFirstFramesAreTheGoldenBytes) {
 
   // The golden frames, decoded and placed as a client does, are the world positions `essgraph synth`
   // writes (core's MotionStream on the same plan), within the quantisation bound. Bound per axis:
-  // b = range / 2^14 with range the largest bounding-box extent of the (local) frame; Draco rounds to
-  // the nearest of 2^14 - 1 steps, so the local error is <= b / 2 per axis, and the placement's yaw
-  // mixes x and z, so the world error is <= sqrt(2) b / 2 < b per axis.
+  // sequential, b = range / 2^14 with range the largest bounding-box extent of the (local) frame; Draco
+  // rounds to the nearest of 2^14 - 1 steps, so the local error is <= b / 2 per axis. Temporal grid,
+  // b = the header's grid step: the local error is <= b / 2 (plus float32 rounding). Either way the
+  // placement's yaw mixes x and z, so the world error is <= sqrt(2) b / 2 < b per axis.
   const ServingDataset& sd = **ready;
   auto poses = PosesFromProto(req.poses(), sd.dataset);
   ASSERT_TRUE(poses.ok());
@@ -252,12 +261,14 @@ TEST_F(WireGolden, PosesRequestHeaderAndFirstFramesAreTheGoldenBytes) {
   auto stream = MotionStream::Create(sd.dataset, sd.graph, sd.index, *sd.interpolation, *plan);
   ASSERT_TRUE(stream.ok());
   double worst = 0, bound = 1e300;
+  codec::FrameStreamDecoder dec;
+  ASSERT_TRUE(dec.Start(codec::FrameEncoding(h.encoding().encoding()), h.vertex_count(), h.grid_step_m()).ok());
   for (int k = 0; k < kGoldenFrames; ++k) {
     auto want = stream->Next();
     ASSERT_TRUE(want.ok());
-    std::vector<float> xyz = Decode(frames[k], h.vertex_count());
+    std::vector<float> xyz = Decode(dec, frames[k]);
     ASSERT_EQ(xyz.size(), std::size_t(want->positions.size()));
-    const double b = codec::MaxQuantisationError(codec::QuantisationRange(xyz), 14);
+    const double b = grid ? h.grid_step_m() : codec::MaxQuantisationError(codec::QuantisationRange(xyz), 14);
     bound = std::min(bound, b);
     const v1::Placement& pl = frames[k].placement();
     const double c = std::cos(pl.yaw_rad()), s = std::sin(pl.yaw_rad());
@@ -271,8 +282,16 @@ TEST_F(WireGolden, PosesRequestHeaderAndFirstFramesAreTheGoldenBytes) {
       }
     }
   }
-  std::printf("[ measured ] golden frames 0-%d vs offline world positions: max error %.1f um, bound %.1f um\n",
-              kGoldenFrames - 1, worst * 1e6, bound * 1e6);
+  std::printf("[ measured ] %s golden frames 0-%d vs offline world positions: max error %.1f um, bound %.1f um\n",
+              grid ? "temporal-grid" : "sequential", kGoldenFrames - 1, worst * 1e6, bound * 1e6);
+}
+
+TEST_F(WireGolden, PosesRequestHeaderAndFirstFramesAreTheGoldenBytes) {
+  CheckGoldenStream(server_, v1::FRAME_ENCODING_UNSPECIFIED, "poses_grid_");
+}
+
+TEST_F(WireGolden, SequentialPointCloudRequestIsStillTheBytesRecordedBeforeTheTemporalGrid) {
+  CheckGoldenStream(server_, v1::FRAME_ENCODING_SEQUENTIAL_POINT_CLOUD, "poses_");
 }
 
 }  // namespace
