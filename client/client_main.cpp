@@ -56,8 +56,8 @@ void AddSynth(CLI::App& app, const ConnectionOptions& conn, Action& action) {
   constraint->require_option(1);
   cmd->add_option("--out", a->out, "output folder")->required();
   cmd->add_option("--format", a->format, "obj or ply (default obj)")->check(CLI::IsMember({"obj", "ply"}));
-  cmd->add_option("--bits", a->bits, "quantisation bits per coordinate, 1..30 (default: the server's, 14)")
-      ->check(CLI::Range(1, 30));
+  cmd->add_option("--bits", a->bits, "quantisation bits per coordinate, 1..20 (default: the server's, 14)")
+      ->check(CLI::Range(1, 20));
   cmd->add_option("--first", a->first, "output index of the first frame to receive");
   cmd->add_option("--count", a->count, "frames to receive from --first (default: to the end)");
   cmd->add_option("--budget-ms", a->budget_ms, "plan search budget in milliseconds (default: the server's, 50)")

@@ -220,7 +220,10 @@ StatusOr<std::unique_ptr<SynthSession>> SynthSession::Create(std::shared_ptr<con
   s->ds_ = ds;
   s->cache_ = cache;
   s->bits_ = req.encoding().quantization_bits() == 0 ? 14 : static_cast<int>(req.encoding().quantization_bits());
-  if (s->bits_ < 1 || s->bits_ > 30) return InvalidArgumentError("encoding.quantization_bits must be in 1..30");
+  // Capped at 20: Draco's entropy coder slows down sharply above ~20 bits (22 s a frame at 30 bits),
+  // so more would let one request take a core for minutes; 20 bits is 1 um on a 2 m character.
+  if (s->bits_ < 1 || s->bits_ > kMaxServedBits)
+    return InvalidArgumentError("encoding.quantization_bits must be in 1.." + std::to_string(kMaxServedBits));
   const v1::FrameEncoding asked = req.encoding().encoding();
   if (asked == v1::FRAME_ENCODING_EDGEBREAKER)
     return InvalidArgumentError(

@@ -90,6 +90,9 @@ class PlanCache {
   std::atomic<std::uint64_t> hits_{0};
 };
 
+/// Largest quantisation a request may ask for (see SynthSession::Create).
+inline constexpr int kMaxServedBits = 20;
+
 struct SessionLimits {
   /// Plan search budget of a request that does not ask for one (a work budget: SearchOptionsForBudget).
   /// 50 ms: a worst case near 50 ms, so the first frame meets the latency goal under load, for 0.1 m

@@ -373,24 +373,24 @@ TEST_F(ServerE2E, FrameRangeStartsWithAKeyframeOnTheSameGrid) {
 }
 
 TEST_F(ServerE2E, TemporalGridOptionsAreValidated) {
-  // Bits so fine that the int32 grid cannot hold the clips: UNSPECIFIED falls back to the sequential
-  // point cloud (the header says so), an explicit TEMPORAL_GRID is refused. One frame only: Draco's
-  // sequential encoder takes seconds per frame at such bits.
+  // The grid holds the built-in character at every bits the server serves (1..kMaxServedBits; the
+  // fallback to the sequential point cloud is for datasets too large for an int32 grid at the bits
+  // asked); more bits are refused before anything is encoded (Draco takes seconds a frame there).
   auto ready = server_->registry().Ready("builtin");
   ASSERT_TRUE(ready.ok());
   const int max_bits = MaxGridBits(DatasetGrid(**ready));
-  EXPECT_GE(max_bits, 20) << "the built-in character fits the grid at every usual bits";
+  EXPECT_GE(max_bits, kMaxServedBits) << "the built-in character fits the grid at every served bits";
   ASSERT_LT(max_bits, 30);
   v1::SynthesizeRequest fine = WalkRequest(2);
   fine.mutable_range()->set_count(1);
-  fine.mutable_encoding()->set_quantization_bits(std::uint32_t(max_bits + 1));
+  fine.mutable_encoding()->set_quantization_bits(std::uint32_t(kMaxServedBits));
   Received r = Receive(*Stub(), fine);
   ASSERT_TRUE(r.status.ok()) << r.status.error_message();
-  EXPECT_EQ(r.header.encoding().encoding(), v1::FRAME_ENCODING_SEQUENTIAL_POINT_CLOUD);
-  fine.mutable_encoding()->set_encoding(v1::FRAME_ENCODING_TEMPORAL_GRID);
+  EXPECT_EQ(r.header.encoding().encoding(), v1::FRAME_ENCODING_TEMPORAL_GRID);
+  fine.mutable_encoding()->set_quantization_bits(std::uint32_t(kMaxServedBits + 1));
   r = Receive(*Stub(), fine);
   EXPECT_EQ(r.status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
-  EXPECT_NE(r.status.error_message().find("TEMPORAL_GRID"), std::string::npos) << r.status.error_message();
+  EXPECT_NE(r.status.error_message().find("quantization_bits"), std::string::npos) << r.status.error_message();
   v1::SynthesizeRequest interval = WalkRequest(2);
   interval.mutable_encoding()->set_keyframe_interval(5000);
   EXPECT_EQ(Receive(*Stub(), interval).status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
