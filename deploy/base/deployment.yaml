@@ -159,8 +159,8 @@ spec:
           resources:
             # Requests = limits: Guaranteed QoS. 2 CPUs: the machine the figures are measured on.
             # Memory: 100 MB resident at idle with the built-in character (measured, GetServerStats),
-            # 128 MiB encoded-frame cache, per-stream memory x 64 streams (from BENCHMARKS.md once the
-            # load figures are there); 220 MB peak while a replica builds the built-in graph itself
+            # 128 MiB encoded-frame cache, per-stream memory x 64 streams (0.1-0.2 MB each, BENCHMARKS.md
+            # "Service under load"); 220 MB peak while a replica builds the built-in graph itself
             # (measured; no streams run then). Add each further dataset's frames and graph.
             requests:
               cpu: "2"
