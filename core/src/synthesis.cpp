@@ -604,54 +604,71 @@ StatusOr<Plan> PlanPoses(const Dataset& ds, const BuiltGraph& g, const Synthesis
       now = 0;
       continue;
     }
-    const long long T = std::max<long long>(1, delta + tol + slack);
-    if (T > 200000 || std::uint64_t(T) * n > 400000000ULL)
-      return ResourceExhaustedError("poses: a gap of " + std::to_string(delta) + " frames over " + std::to_string(n) +
-                                    " frames is too large to plan exactly");
-    std::vector<float> cost(std::size_t(T + 1) * n, kInf);
-    std::vector<std::uint32_t> prev_node(std::size_t(T + 1) * n, kNoNode);
-    std::vector<std::int64_t> prev_edge(std::size_t(T + 1) * n, -1);  // -1 original, >= 0 transition edge
-    std::vector<std::uint32_t> prev_time(std::size_t(T + 1) * n, 0);
+    // The window ends `extra` frames past the tolerance; when the target cannot be reached in it (it
+    // is further away in frames), the window grows until it can: the closest arrival is returned with
+    // its timing error, as documented, rather than an error.
+    long long T = 0;
+    std::vector<float> cost;
+    std::vector<std::uint32_t> prev_node;
+    std::vector<std::int64_t> prev_edge;  // -1 original, >= 0 transition edge
+    std::vector<std::uint32_t> prev_time;
     auto at = [&](long long t, std::uint32_t v) { return std::size_t(t) * n + v; };
-    if (current == kNoNode) {
-      for (std::uint32_t v = 0; v < n; ++v) cost[at(0, v)] = 0;
-    } else {
-      cost[at(0, current)] = 0;
-    }
-    // Best objective so far, for pruning: cost + dist(v, target) is a lower bound of any completion.
     double best = std::numeric_limits<double>::infinity();
     long long best_t = -1;
-    auto objective = [&](long long t, double c) {
-      const long long err = std::llabs(t - delta);
-      return c + (err > tol ? 0.5 * double(err - tol) : 0.0) + 1e-6 * double(err);
-    };
-    for (long long t = 0; t <= T; ++t) {
-      if (opt.cancel && opt.cancel->load(std::memory_order_relaxed)) return CancelledError("search cancelled");
-      for (std::uint32_t v = 0; v < n; ++v) {
-        const float c = cost[at(t, v)];
-        if (c == kInf) continue;
-        if (v == target && t >= 1) {
-          const double o = objective(t, c);
-          if (o < best) best = o, best_t = t;
-        }
-        const double lb = g.graph.dist(v, target) / idx.distance_scale;
-        if (!(c + lb < best)) continue;
-        auto relax = [&](std::uint32_t w, long long dt, double add, std::int64_t edge) {
-          const long long t2 = t + dt;
-          if (t2 > T) return;
-          const float c2 = static_cast<float>(c + add);
-          if (c2 < cost[at(t2, w)]) {
-            cost[at(t2, w)] = c2;
-            prev_node[at(t2, w)] = v;
-            prev_edge[at(t2, w)] = edge;
-            prev_time[at(t2, w)] = static_cast<std::uint32_t>(t);
-          }
-        };
-        if (idx.successor[v] != kNoNode) relax(idx.successor[v], 1, alpha_rel, -1);
-        for (std::uint32_t k = g.graph.out_begin[v]; k < g.graph.out_begin[v + 1]; ++k)
-          if (g.details[k].kind == EdgeKind::kTransition)
-            relax(g.graph.edges[k].v, g.details[k].warp_len, g.graph.edges[k].cost / idx.distance_scale, k);
+    const bool reachable = current == kNoNode || std::isfinite(g.graph.dist(current, target));
+    for (long long extra = slack;; extra *= 4) {
+      T = std::max<long long>(1, delta + tol + extra);
+      if (T > 200000 || std::uint64_t(T) * n > 400000000ULL) {
+        if (extra == slack)
+          return ResourceExhaustedError("poses: a gap of " + std::to_string(delta) + " frames over " + std::to_string(n) +
+                                        " frames is too large to plan exactly");
+        break;  // reported below as unreachable
       }
+      cost.assign(std::size_t(T + 1) * n, kInf);
+      prev_node.assign(std::size_t(T + 1) * n, kNoNode);
+      prev_edge.assign(std::size_t(T + 1) * n, -1);
+      prev_time.assign(std::size_t(T + 1) * n, 0);
+      if (current == kNoNode) {
+        for (std::uint32_t v = 0; v < n; ++v) cost[at(0, v)] = 0;
+      } else {
+        cost[at(0, current)] = 0;
+      }
+      // Best objective so far, for pruning: cost + dist(v, target) is a lower bound of any completion.
+      best = std::numeric_limits<double>::infinity();
+      best_t = -1;
+      auto objective = [&](long long t, double c) {
+        const long long err = std::llabs(t - delta);
+        return c + (err > tol ? 0.5 * double(err - tol) : 0.0) + 1e-6 * double(err);
+      };
+      for (long long t = 0; t <= T; ++t) {
+        if (opt.cancel && opt.cancel->load(std::memory_order_relaxed)) return CancelledError("search cancelled");
+        for (std::uint32_t v = 0; v < n; ++v) {
+          const float c = cost[at(t, v)];
+          if (c == kInf) continue;
+          if (v == target && t >= 1) {
+            const double o = objective(t, c);
+            if (o < best) best = o, best_t = t;
+          }
+          const double lb = g.graph.dist(v, target) / idx.distance_scale;
+          if (!(c + lb < best)) continue;
+          auto relax = [&](std::uint32_t w, long long dt, double add, std::int64_t edge) {
+            const long long t2 = t + dt;
+            if (t2 > T) return;
+            const float c2 = static_cast<float>(c + add);
+            if (c2 < cost[at(t2, w)]) {
+              cost[at(t2, w)] = c2;
+              prev_node[at(t2, w)] = v;
+              prev_edge[at(t2, w)] = edge;
+              prev_time[at(t2, w)] = static_cast<std::uint32_t>(t);
+            }
+          };
+          if (idx.successor[v] != kNoNode) relax(idx.successor[v], 1, alpha_rel, -1);
+          for (std::uint32_t k = g.graph.out_begin[v]; k < g.graph.out_begin[v + 1]; ++k)
+            if (g.details[k].kind == EdgeKind::kTransition)
+              relax(g.graph.edges[k].v, g.details[k].warp_len, g.graph.edges[k].cost / idx.distance_scale, k);
+        }
+      }
+      if (best_t >= 0 || !reachable) break;
     }
     if (best_t < 0)
       return FailedPreconditionError("poses: frame " + std::to_string(target) + " cannot be reached" +

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cmath>
 
 #include "essgraph/constraints.h"
 #include "essgraph/dataset_loader.h"
@@ -198,6 +199,35 @@ TEST(Synthesis, WorkBudgetGivesTheSamePlanEveryTime) {
     }
   }
   EXPECT_FALSE(plans[0].optimal) << "1600 expansions do not finish this search";
+}
+
+TEST(Synthesis, APoseReachableOnlyLateIsReachedWithItsTimingError) {
+  // Every frame of the jump, asked 0.1 s after a walk frame (tolerance 0.1 s): some can only be
+  // reached by playing much of the jump, later than the 30-frame slack past the window. The closest
+  // arrival is returned with its timing error, never an error.
+  const auto& f = BuiltinFixture::Get();
+  const Clip& jump = f.ds.clips[4];
+  ASSERT_EQ(jump.name, "jump");
+  std::uint32_t first = 0;
+  for (int c = 0; c < 4; ++c) first += f.ds.clips[c].num_frames;
+  int beyond_first_window = 0;
+  for (std::uint32_t j = first; j < first + jump.num_frames; j += 2) {
+    PoseConstraint pc;
+    pc.tolerance_s = 0.1;
+    pc.poses = {{20, "", 0.0}, {static_cast<int>(j), "", 0.1}};
+    ASSERT_TRUE(ResolvePoses(pc, f.ds).ok());
+    auto plan = PlanPoses(f.ds, f.g, f.idx, pc);
+    if (!std::isfinite(f.g.graph.dist(20, j))) {  // no path at all in the graph: a clear error
+      ASSERT_FALSE(plan.ok());
+      EXPECT_EQ(plan.status().code(), StatusCode::kFailedPrecondition);
+      continue;
+    }
+    ASSERT_TRUE(plan.ok()) << "frame " << j << ": " << plan.status().ToString();
+    ASSERT_EQ(plan->timing_error_frames.size(), 2u);
+    EXPECT_EQ(plan->steps.back().to, j) << "the plan ends on the requested frame";
+    if (plan->timing_error_frames[1] > 3.0 + 30.0) ++beyond_first_window;
+  }
+  EXPECT_GT(beyond_first_window, 0) << "no jump frame needed the wider window: the test does not test it";
 }
 
 TEST(Synthesis, CancelFlagStopsBothSearches) {
