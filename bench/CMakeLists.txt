@@ -11,10 +11,39 @@ endforeach()
 if(TARGET codec_bench AND TARGET essgraph::codec)
   target_link_libraries(codec_bench PRIVATE essgraph::codec)
 endif()
-# synthesis_bench's larger dataset: 24 Bandai BVH clips (3,020 frames) skinned on the generated body.
-# The manifest names the clips in ESSGRAPH_SHARED_DATA; its graph is built once by hand (BENCHMARKS.md,
-# "Synthesis (issue 4)") into the same folder and reused by every run.
-configure_file(${CMAKE_CURRENT_SOURCE_DIR}/bandai3000.json.in ${CMAKE_BINARY_DIR}/testdata/bandai3000.json @ONLY)
+# synthesis_bench's larger dataset: 24 Bandai BVH clips (3,020 frames) of ESSGRAPH_SHARED_DATA, read in
+# place and skinned on the generated body. Only the manifest is written here (into the build tree,
+# testdata/bandai3000.json); its graph is built once by hand (BENCHMARKS.md, "Synthesis (issue 4)") into
+# the same folder and reused by every run. Clips: (name prefix, file stem, labels, take numbers).
+set(_bandai_dir ${ESSGRAPH_SHARED_DATA}/mocap/bandai)
+set(_bandai_clips "")
+foreach(group "walk|walk_normal|\"walk\"|1 2 3 4"
+              "run|run_normal|\"run\"|1 2 3 4 5 6 7 8 9 10 11 12"
+              "left|walk-turn-left_normal|\"walk\", \"turn_left\"|1 2 3 4"
+              "right|walk-turn-right_normal|\"walk\", \"turn_right\"|1 2 3 5")
+  string(REPLACE "|" ";" fields "${group}")
+  list(GET fields 0 prefix)
+  list(GET fields 1 stem)
+  list(GET fields 2 labels)
+  list(GET fields 3 takes)
+  string(REPLACE " " ";" takes "${takes}")
+  foreach(k ${takes})
+    string(LENGTH "${k}" len)
+    set(k2 "${k}")
+    set(k3 "${k}")
+    if(len EQUAL 1)
+      set(k2 "0${k}")
+      set(k3 "00${k}")
+    else()
+      set(k3 "0${k}")
+    endif()
+    list(APPEND _bandai_clips
+         "    {\"name\": \"${prefix}${k2}\", \"bvh\": \"${_bandai_dir}/dataset-2_${stem}_${k3}.bvh\", \"labels\": [${labels}]}")
+  endforeach()
+endforeach()
+list(JOIN _bandai_clips ",\n" _bandai_clips)
+file(CONFIGURE OUTPUT ${CMAKE_BINARY_DIR}/testdata/bandai3000.json
+     CONTENT "{\n  \"name\": \"bandai3000\",\n  \"units\": \"cm\",\n  \"fps\": 30,\n  \"template\": \"generated\",\n  \"clips\": [\n${_bandai_clips}\n  ]\n}\n")
 # stream_codec_bench runs the server's SynthSession (essgraph::server) on docs/examples/walk_then_run.json.
 if(TARGET stream_codec_bench AND TARGET essgraph::server)
   target_link_libraries(stream_codec_bench PRIVATE essgraph::server essgraph::codec)

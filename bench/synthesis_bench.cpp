@@ -14,7 +14,7 @@
 // Data. builtin: the graph of the ctest fixture build_builtin_graph (testdata/builtin_default.esg).
 // crane: the frames of the fixture extract_shared_data; its graph (10-30 s) is built here on first use
 // and cached as testdata/crane.esg. bandai: testdata/bandai3000.json (written by CMake from
-// bench/bandai3000.json.in), whose graph is built once by hand (about 10-25 min on 2 cores):
+// the clip list in bench/CMakeLists.txt), whose graph is built once by hand (about 10-25 min on 2 cores):
 //   build/cli/essgraph graph build build/testdata/bandai3000.json --out build/testdata/bench3000.esg
 // A benchmark whose data is missing reports the reason and is skipped. $ESSGRAPH_TEST_DATA overrides
 // the testdata folder.
