@@ -36,6 +36,18 @@ nlohmann::json MetaJson(const Dataset& ds) {
           {"source_up", ds.source_up}, {"clips", clips}};
 }
 
+/// One clip of the META chunk (MetaJson's "clips" entries), without its positions.
+Clip ClipFromMeta(const nlohmann::json& jc, std::uint32_t num_vertices) {
+  Clip c;
+  c.name = jc.at("name").get<std::string>();
+  c.fps = jc.at("fps").get<double>();
+  c.labels = jc.at("labels").get<std::vector<std::string>>();
+  c.cyclic = jc.at("cyclic").get<bool>();
+  c.num_frames = jc.at("frames").get<std::uint32_t>();
+  c.num_vertices = num_vertices;
+  return c;
+}
+
 }  // namespace
 
 std::vector<std::uint8_t> EncodeDataset(const Dataset& ds) {
@@ -84,13 +96,7 @@ StatusOr<Dataset> DecodeDataset(std::span<const std::uint8_t> bytes, const std::
     std::memcpy(ds.topology.triangles.data(), topo + 8, std::size_t(nt) * 12);
     std::uint64_t pos_off = 0;
     for (const auto& jc : j.at("clips")) {
-      Clip c;
-      c.name = jc.at("name").get<std::string>();
-      c.fps = jc.at("fps").get<double>();
-      c.labels = jc.at("labels").get<std::vector<std::string>>();
-      c.cyclic = jc.at("cyclic").get<bool>();
-      c.num_frames = jc.at("frames").get<std::uint32_t>();
-      c.num_vertices = ds.topology.num_vertices;
+      Clip c = ClipFromMeta(jc, ds.topology.num_vertices);
       const std::uint64_t n = std::uint64_t(c.num_frames) * c.num_vertices * 3;
       if ((pos_off + n) * 4 > posn_len) return DataLossError(name + ": POSN chunk shorter than the clips need");
       c.positions.resize(n);
@@ -197,13 +203,7 @@ std::optional<StatusOr<Dataset>> ReadInPlace(const std::filesystem::path& path) 
     std::memcpy(ds.topology.triangles.data(), topo.data() + 8, std::size_t(nt) * 12);
     std::uint64_t floats = 0;
     for (const auto& jc : j.at("clips")) {
-      Clip c;
-      c.name = jc.at("name").get<std::string>();
-      c.fps = jc.at("fps").get<double>();
-      c.labels = jc.at("labels").get<std::vector<std::string>>();
-      c.cyclic = jc.at("cyclic").get<bool>();
-      c.num_frames = jc.at("frames").get<std::uint32_t>();
-      c.num_vertices = ds.topology.num_vertices;
+      Clip c = ClipFromMeta(jc, ds.topology.num_vertices);
       floats += std::uint64_t(c.num_frames) * c.num_vertices * 3;
       ds.clips.push_back(std::move(c));
     }
