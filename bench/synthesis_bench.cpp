@@ -6,10 +6,12 @@
 //                        at several budgets (Arg, ms);
 //   BM_PlanBudgetSweep   16 varied versions of docs/examples/walk_then_run.json on the built-in character,
 //                        planned at each budget (Arg, ms), 3 passes: means over the 48 plans;
+//   BM_PlanBandaiSweep   12 random 4-leg paths (walk 40 %, then run) on the Bandai graph, at each budget;
 //   BM_OfflineClip       a whole ~10 s clip: PlanPath + every frame through MotionStream, without files
 //                        (Arg 2 = 0) or writing OBJ files (1: in the build tree, 2: in /dev/shm).
 // Plan figures are counters (means over the iterations or paths): search_ms, cost, path_err_mean_m,
-// path_err_max_m, label_mismatch (frames), frames, optimal (fraction of plans).
+// path_err_max_m, path_remaining_m, label_mismatch (frames), frames, optimal (fraction of plans), expansions,
+// work (frames scored: the unit of the work budget).
 //
 // Data. builtin: the graph of the ctest fixture build_builtin_graph (testdata/builtin_default.esg).
 // crane: the frames of the fixture extract_shared_data; its graph (10-30 s) is built here on first use
@@ -195,6 +197,34 @@ const std::vector<PathConstraint>& VariedWalkThenRun() {
   return paths;
 }
 
+/// 12 random paths for the Bandai set: 4 legs of 4-9 m, each turned by up to +-75 degrees from the last,
+/// walk the first 40 %, run the rest (std::mt19937(7)).
+const std::vector<PathConstraint>& VariedBandai() {
+  static const std::vector<PathConstraint> paths = [] {
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> u(0, 1);
+    std::vector<PathConstraint> v;
+    for (int i = 0; i < 12; ++i) {
+      std::string pts = "[0, 0, 0]";
+      double x = 0, z = 0, yaw = 0, total = 0;
+      for (int leg = 0; leg < 4; ++leg) {
+        if (leg > 0) yaw += (u(rng) - 0.5) * 2 * 75 * std::numbers::pi / 180;
+        const double len = 4 + 5 * u(rng);
+        x += len * std::sin(yaw);
+        z += len * std::cos(yaw);
+        total += len;
+        pts += ", [" + std::to_string(x) + ", 0, " + std::to_string(z) + "]";
+      }
+      const double walk = 0.4 * total;
+      v.push_back(ParseOrDie("{\"points\": [" + pts + "], \"behaviours\": [{\"label\": \"walk\", \"from_m\": 0, \"to_m\": " +
+                             std::to_string(walk) + "}, {\"label\": \"run\", \"from_m\": " + std::to_string(walk) +
+                             ", \"to_m\": " + std::to_string(total + 1) + "}]}"));
+    }
+    return v;
+  }();
+  return paths;
+}
+
 /// About 30 s on the Bandai set: walk 20 m with a right and a left turn, then run 40 m.
 const PathConstraint& Bandai30s() {
   static const PathConstraint p = ParseOrDie(R"({"points": [[0, 0, 0], [0, 0, 8], [5, 0, 13], [5, 0, 21], [5, 0, 58]],
@@ -221,7 +251,7 @@ const PathConstraint& Bandai10s() {
 struct PlanStats {
   int n = 0;
   double search_ms = 0, search_ms_max = 0, cost = 0, err_mean = 0, err_max = 0, mismatch = 0, frames = 0, optimal = 0,
-         expansions = 0;
+         expansions = 0, work = 0, remaining = 0;
   void Add(const Plan& p) {
     ++n;
     search_ms += p.search_ms;
@@ -229,10 +259,12 @@ struct PlanStats {
     cost += p.cost;
     err_mean += p.path_error_mean_m;
     err_max += p.path_error_max_m;
+    remaining += p.path_remaining_m;
     mismatch += p.label_mismatch_frames;
     frames += p.frames;
     optimal += p.optimal ? 1 : 0;
     expansions += double(p.expansions);
+    work += double(p.work);
   }
   void Report(benchmark::State& state) const {
     if (n == 0) return;
@@ -246,6 +278,8 @@ struct PlanStats {
     c["frames"] = frames / n;
     c["optimal"] = optimal / n;
     c["expansions"] = expansions / n;
+    c["work"] = work / n;
+    c["path_remaining_m"] = remaining / n;
   }
 };
 
@@ -327,20 +361,24 @@ void BM_PlanPath30s(benchmark::State& state) {
   state.SetLabel(Describe(*c));
 }
 
-void BM_PlanBudgetSweep(benchmark::State& state) {
+/// Plans every path of `paths` on character `which` at the budget range(0), per iteration.
+void PlanSweep(benchmark::State& state, int which, const std::vector<PathConstraint>& paths) {
   std::string error;
-  const Character* c = Get(kBuiltin, &error);
+  const Character* c = Get(which, &error);
   if (!c) return state.SkipWithError(error.c_str());
   PlanStats stats;
   for (auto _ : state)
-    for (const PathConstraint& path : VariedWalkThenRun()) {
+    for (const PathConstraint& path : paths) {
       auto plan = PlanPath(c->ds, c->g, c->idx, path, Budget(double(state.range(0))));
       if (!plan.ok()) return state.SkipWithError(plan.status().ToString().c_str());
       stats.Add(*plan);
     }
   stats.Report(state);
-  state.SetLabel(Describe(*c) + ", " + std::to_string(VariedWalkThenRun().size()) + " paths per iteration");
+  state.SetLabel(Describe(*c) + ", " + std::to_string(paths.size()) + " paths per iteration");
 }
+
+void BM_PlanBudgetSweep(benchmark::State& state) { PlanSweep(state, kBuiltin, VariedWalkThenRun()); }
+void BM_PlanBandaiSweep(benchmark::State& state) { PlanSweep(state, kBandai, VariedBandai()); }
 
 // ---- A whole clip offline ----
 
@@ -424,6 +462,12 @@ BENCHMARK(BM_PlanBudgetSweep)
     ->ArgName("budget_ms")
     ->Arg(10)->Arg(25)->Arg(50)->Arg(100)->Arg(250)->Arg(1000)
     ->Iterations(3)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_PlanBandaiSweep)
+    ->ArgName("budget_ms")
+    ->Arg(50)->Arg(250)->Arg(1000)
+    ->Iterations(1)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 BENCHMARK(BM_OfflineClip)

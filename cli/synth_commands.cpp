@@ -157,6 +157,7 @@ void RegisterSynthCommands(CLI::App& app) {
                          {"cost_absolute", p.cost_absolute},
                          {"path_error_mean_m", p.path_error_mean_m},
                          {"path_error_max_m", p.path_error_max_m},
+                         {"path_remaining_m", p.path_remaining_m},
                          {"label_mismatch_frames", p.label_mismatch_frames},
                          {"timing_error_frames", p.timing_error_frames},
                          {"timing_error_max_frames", p.timing_error_max_frames},
@@ -176,6 +177,8 @@ void RegisterSynthCommands(CLI::App& app) {
     std::printf("synthesised %u frames (%.1f s) of %s: cost %.3f, path error mean %.3f m / max %.3f m, timing error max %.0f frames, %s, search %.0f ms, frames %.0f ms\n",
                 p.frames, p.frames / idx->fps, ds.name.c_str(), p.cost, p.path_error_mean_m, p.path_error_max_m,
                 p.timing_error_max_frames, p.optimal ? "optimal" : "best within budget", p.search_ms, synth_ms);
+    if (p.path_remaining_m > 0)
+      std::printf("the plan ends %.2f m short of the path's end (deviation measured over what it did)\n", p.path_remaining_m);
     std::printf("foot sliding %.2f cm per contact frame (%u contact frames); in transitions %.2f cm (%u frames); planted feet %s\n",
                 sliding, contact_frames, blend_sliding, blend_contact_frames, sopt.plant_feet ? "pinned" : "not pinned");
     std::printf("wrote %s/frame_*.%s, report.json, trajectory.svg\n", a->out.c_str(), a->format.c_str());

@@ -199,6 +199,8 @@ void PrintSummary(const ConnectionOptions& conn, const SynthArgs& a, const Synth
               s.frames_received, h.fps() > 0 ? s.frames_received / h.fps() : 0.0, o.dataset.c_str(), conn.server.c_str(), h.cost(),
               h.path_error_mean_m(), h.path_error_max_m(), h.timing_error_max_frames(), h.optimal() ? "optimal" : "best within budget",
               h.search_ms());
+  if (h.path_remaining_m() > 0)
+    std::printf("the plan ends %.2f m short of the path's end (deviation measured over what it did)\n", h.path_remaining_m());
   std::printf("time to first frame %.1f ms, stream %.1f ms, %.2f MB received (%.0f Draco bytes per frame, error bound %.3f mm)\n",
               s.time_to_first_frame_ms, s.duration_ms, s.bytes_received / 1e6,
               s.frames_received ? double(s.draco_bytes) / s.frames_received : 0.0, 1000 * s.max_quantisation_error_m);

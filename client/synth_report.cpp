@@ -192,6 +192,7 @@ json ReportJson(const SynthOutcome& o) {
           {"cost_absolute", h.cost_absolute()},
           {"path_error_mean_m", h.path_error_mean_m()},
           {"path_error_max_m", h.path_error_max_m()},
+          {"path_remaining_m", h.path_remaining_m()},
           {"label_mismatch_frames", h.label_mismatch_frames()},
           {"timing_error_frames", timing},
           {"timing_error_max_frames", h.timing_error_max_frames()},

@@ -307,6 +307,7 @@ StatusOr<std::unique_ptr<SynthSession>> SynthSession::Create(std::shared_ptr<con
   h.set_cost_absolute(plan->cost_absolute);
   h.set_path_error_mean_m(plan->path_error_mean_m);
   h.set_path_error_max_m(plan->path_error_max_m);
+  h.set_path_remaining_m(plan->path_remaining_m);
   h.set_label_mismatch_frames(plan->label_mismatch_frames);
   for (double e : plan->timing_error_frames) h.add_timing_error_frames(e);
   h.set_timing_error_max_frames(plan->timing_error_max_frames);

@@ -242,7 +242,11 @@ struct FloorPath {
   /// Closest point to q among path points with arc length in [lo, hi]: returns its arc length.
   double project(const Eigen::Vector2d& q, double lo, double hi, double* dist) const {
     std::size_t i = std::upper_bound(cum.begin(), cum.end(), lo) - cum.begin();
-    i = i > 0 ? i - 1 : 0;
+    // The segment holding lo; at or past the end, the last segment (a window beyond the path's end
+    // used to find no segment at all and report an infinite distance).
+    i = std::min(i > 0 ? i - 1 : 0, p.size() >= 2 ? p.size() - 2 : 0);
+    lo = std::min(lo, length());
+    hi = std::max(hi, lo);
     double best = std::numeric_limits<double>::infinity(), best_s = lo;
     for (; i + 1 < p.size() && cum[i] <= hi; ++i) {
       const Eigen::Vector2d ab = p[i + 1] - p[i];
@@ -266,8 +270,9 @@ struct FloorPath {
   }
 };
 
-/// How far the projection may move per frame, and look back, in metres.
-constexpr double kProjectAhead = 0.5, kProjectBack = 0.25;
+/// The ordering look-ahead: kAheadSteps samples kAheadStride frames apart (1 s at 30 fps).
+constexpr std::uint32_t kAheadSteps = 6, kAheadStride = 5;
+
 
 struct PathSearch {
   const BuiltGraph& g;
@@ -278,6 +283,12 @@ struct PathSearch {
   double length = 0;
   double alpha_rel = 0;
   std::vector<int> label_of_interval;  ///< per behaviour interval: label index
+  /// Per frame f, [f * kAheadSteps + j]: the root, in f's clip coordinates, after playing the clip on
+  /// for (j + 1) kAheadStride frames (following wraps; past an acyclic end, on at its last velocity).
+  std::vector<Eigen::Vector2d> ahead;
+  /// Per frame: no transition leaves it or any later frame of its (acyclic) clip: a plan that gets
+  /// here ends at the clip's end.
+  std::vector<std::uint8_t> trapped;
 
   // Budget of the current horizon.
   Clock::time_point deadline;
@@ -286,6 +297,11 @@ struct PathSearch {
   bool cancelled = false;
   bool truncated = false;
   std::uint64_t expansions = 0;
+  /// Work done: frames scored (frame_cost calls, look-ahead samples included). What a search costs is
+  /// about proportional to it on any graph, unlike expansions (a frame with 59 transitions costs 4x one
+  /// with 15).
+  mutable std::uint64_t work = 0;
+  std::uint64_t work_limit = std::numeric_limits<std::uint64_t>::max();  ///< of the current horizon
 
   // Best of the current horizon.
   double best = std::numeric_limits<double>::infinity();
@@ -301,20 +317,29 @@ struct PathSearch {
   /// One output frame at root position q of clip `clip`: deviation from the path (distance to the
   /// polyline near the current progress), heading against the path's direction, behaviour, speed,
   /// and time (a cost per frame, so that the plan advances).
-  void frame_cost(PathState& s, const Eigen::Vector2d& q, std::uint32_t clip) const {
+  void frame_cost(PathState& s, const Eigen::Vector2d& q, std::uint32_t clip, std::uint32_t weight = 1) const {
+    // weight > 1: q stands for the last of `weight` frames along a straight step (the look-ahead).
+    const double wf = weight;
+    ++work;
     const Eigen::Vector2d step = q - s.p;
-    s.sigma += step.norm();
+    const double len = step.norm();
     s.p = q;
-    ++s.frames;
+    s.frames += weight;
+    // Progress is the root's projection on the path near the previous progress, advancing at most the
+    // distance travelled (so the lower bound's frames-to-go stays admissible), and the deviation is the
+    // distance to the path there. (Progress as the arc length travelled, which this replaced, could not
+    // recover: a plan that had zig-zagged was measured against a point ahead of it that ran away as
+    // fast as it walked.)
+    double e = 0;
+    s.sigma = floor.project(q, s.sigma, s.sigma + len, &e);
     const double at = std::min(s.sigma, length);
-    const double e = (q - path.point_at(at)).norm();
     const int want = required_label(s.schedule);
-    s.schedule += path.speed_mps > 0 ? path.speed_mps / idx.fps : want >= 0 ? idx.label_speed[want] : idx.max_speed * 0.5;
-    s.cost += opt.w_path * e + opt.w_time + opt.w_lag * std::max(0.0, std::min(s.schedule, length) - s.sigma);
-    if (step.norm() > 1e-4) s.cost += opt.w_heading * (1 - step.normalized().dot(floor.tangent(at)));
+    s.schedule += wf * (path.speed_mps > 0 ? path.speed_mps / idx.fps : want >= 0 ? idx.label_speed[want] : idx.max_speed * 0.5);
+    s.cost += wf * (opt.w_path * e + opt.w_time + opt.w_lag * std::max(0.0, std::min(s.schedule, length) - s.sigma));
+    if (len > 1e-4) s.cost += wf * opt.w_heading * (1 - step.dot(floor.tangent(at)) / len);
     const int l = required_label(s.sigma);
-    if (l >= 0 && !idx.clip_has_label[l][clip]) s.cost += opt.w_label;
-    if (path.speed_mps > 0) s.cost += opt.w_speed * std::abs(step.norm() * idx.fps - path.speed_mps);
+    if (l >= 0 && !idx.clip_has_label[l][clip]) s.cost += wf * opt.w_label;
+    if (path.speed_mps > 0) s.cost += wf * opt.w_speed * std::abs(len / wf * idx.fps - path.speed_mps);
     if (s.sigma >= length - 0.05) s.finished = true;
   }
 
@@ -366,13 +391,34 @@ struct PathSearch {
     PathState s;
     std::vector<PlanStep> steps;
     double key;
+    double order = 0;
   };
+
+  /// Ordering only (not a bound): cost + lower bound of s played on along its own clip for
+  /// kAheadSteps x kAheadStride more frames (sampled every kAheadStride frames). Turning clips on a
+  /// straight path, straight ones at a bend and slow ones that fall behind show their cost here, beyond
+  /// the few frames a decision scores; without it the greedy descent drifted metres off the path.
+  /// `fill` frames are scored (the samples stand for kAheadStride frames each, the last for the rest),
+  /// so that children of one decision are compared over the same number of frames: a child that
+  /// outputs fewer frames would otherwise look cheaper (the lower bound is weak per frame), which made
+  /// the greedy descent take a transition at every decision.
+  double ordering_key(const PathState& s, std::uint32_t fill) const {
+    if (trapped[s.node] && !s.finished) return s.cost + lower_bound(s) + kDeadEndPenalty;
+    PathState probe = s;
+    const std::uint32_t clip = idx.clip_of[s.node];
+    for (std::uint32_t j = 0; j < kAheadSteps && fill > 0 && !probe.finished; ++j) {
+      const std::uint32_t w = j + 1 == kAheadSteps ? fill : std::min(fill, kAheadStride);
+      frame_cost(probe, s.w.apply(ahead[s.node * kAheadSteps + j]), clip, w);
+      fill -= w;
+    }
+    return probe.cost + lower_bound(probe);
+  }
 
   void expand(const PathState& s, std::uint32_t horizon) {
     if (out_of_budget) return;
     // Out of budget only once a leaf exists: past it the search still completes its first (greedy,
     // best-first) descent, so every horizon commits something.
-    if (++expansions >= expansion_limit && !best_steps.empty()) {
+    if ((++expansions >= expansion_limit || work >= work_limit) && !best_steps.empty()) {
       out_of_budget = true;
       return;
     }
@@ -387,7 +433,9 @@ struct PathSearch {
       }
     }
     if (s.finished || s.frames >= horizon) {
-      const double total = s.cost + lower_bound(s);
+      // (The look-ahead as a terminal cost here was tried: worse on both characters.) A leaf that can
+      // only run into an acyclic clip's end is a dead end the next horizon could not leave.
+      const double total = s.cost + lower_bound(s) + (!s.finished && trapped[s.node] ? kDeadEndPenalty : 0.0);
       if (total < best) {
         best = total;
         best_steps = current;
@@ -419,14 +467,19 @@ struct PathSearch {
       }
       return;
     }
-    for (Child& c : children) c.key = c.s.cost + lower_bound(c.s);
-    std::sort(children.begin(), children.end(), [](const Child& a, const Child& b) { return a.key < b.key; });
+    std::uint32_t longest = 0;
+    for (const Child& c : children) longest = std::max(longest, c.s.frames - s.frames);
+    for (Child& c : children) {
+      c.key = c.s.cost + lower_bound(c.s);
+      c.order = ordering_key(c.s, longest + kAheadSteps * kAheadStride - (c.s.frames - s.frames));
+    }
+    std::sort(children.begin(), children.end(), [](const Child& a, const Child& b) { return a.order < b.order; });
     if (opt.max_children > 0 && children.size() > opt.max_children) {
       children.resize(opt.max_children);  // the search is no longer exhaustive
       truncated = true;
     }
     for (Child& c : children) {
-      if (c.key >= best) break;  // sorted: every later child is pruned too
+      if (c.key >= best) continue;  // pruned (ordered by the look-ahead, so later children may not be)
       const std::size_t mark = current.size();
       current.insert(current.end(), c.steps.begin(), c.steps.end());
       expand(c.s, horizon);
@@ -447,7 +500,30 @@ StatusOr<Plan> PlanPath(const Dataset& ds, const BuiltGraph& g, const SynthesisI
   ps.length = ps.floor.length();
   ps.alpha_rel = g.params.alpha / idx.distance_scale;
   for (const BehaviourInterval& b : path.behaviours) ps.label_of_interval.push_back(idx.label_index(b.label));
-
+  {
+    ps.trapped.assign(idx.n, 0);
+    // Backwards over each clip: trapped if no transition leaves f and the successor is an end or trapped.
+    for (std::uint32_t f = idx.n; f-- > 0;) {
+      bool exits = false;
+      for (std::uint32_t k = g.graph.out_begin[f]; k < g.graph.out_begin[f + 1] && !exits; ++k)
+        exits = g.details[k].kind == EdgeKind::kTransition;
+      const std::uint32_t next = idx.successor[f];
+      ps.trapped[f] = !exits && (next == kNoNode || (next > f && ps.trapped[next]));
+    }
+    ps.ahead.resize(std::size_t(idx.n) * kAheadSteps);
+    for (std::uint32_t f = 0; f < idx.n; ++f) {
+      FloorMotion m;
+      std::uint32_t x = f, k = 0;
+      for (std::uint32_t j = 0; j < kAheadSteps; ++j) {
+        const std::uint32_t want = (j + 1) * kAheadStride;
+        for (; k < want && idx.successor[x] != kNoNode; ++k) {
+          m = m.then(idx.successor_motion[x]);
+          x = idx.successor[x];
+        }
+        ps.ahead[std::size_t(f) * kAheadSteps + j] = m.apply(idx.root[x]) + double(want - k) * m.rotate(idx.velocity[x]);
+      }
+    }
+  }
   // Start: the frame (every other frame of the clips showing the first behaviour) whose first horizon
   // is cheapest; its clip is placed at the path's start, travel direction along the first tangent.
   Eigen::Vector2d tangent;
@@ -462,11 +538,14 @@ StatusOr<Plan> PlanPath(const Dataset& ds, const BuiltGraph& g, const SynthesisI
   // speed (at least 5 ms / 1/16 of the expansions).
   const double share = std::min(1.0, (opt.commit_frames * std::max(idx.max_speed, 1e-3) * 0.6) / std::max(ps.length, 1e-3));
   const double horizon_budget_ms = std::clamp(opt.budget_ms * share, 5.0, opt.budget_ms);
-  const std::uint64_t horizon_expansions =
-      opt.max_expansions == 0 ? 0
-                              : std::clamp<std::uint64_t>(static_cast<std::uint64_t>(double(opt.max_expansions) * share),
-                                                          std::max<std::uint64_t>(1, opt.max_expansions / 16),
-                                                          opt.max_expansions);
+  // The same share of a work budget (expansions, or frames scored), at least 1/16 of it.
+  const auto horizon_share = [share](std::uint64_t total) {
+    return total == 0 ? std::uint64_t(0)
+                      : std::clamp<std::uint64_t>(static_cast<std::uint64_t>(double(total) * share),
+                                                  std::max<std::uint64_t>(1, total / 16), total);
+  };
+  const std::uint64_t horizon_expansions = horizon_share(opt.max_expansions);
+  const std::uint64_t horizon_work = horizon_share(opt.max_work);
   for (std::uint32_t f = 0; f < idx.n; f += 2) {
     if (first_label >= 0 && !idx.clip_has_label[first_label][idx.clip_of[f]]) continue;
     if (idx.successor[f] == kNoNode && g.graph.out_begin[f] == g.graph.out_begin[f + 1]) continue;
@@ -494,6 +573,7 @@ StatusOr<Plan> PlanPath(const Dataset& ds, const BuiltGraph& g, const SynthesisI
   }
   if (!have_start) return FailedPreconditionError("no frame of the dataset can start the path (behaviour '" +
                                                   (first_label >= 0 ? idx.labels[first_label] : std::string("any")) + "')");
+  const std::uint64_t start_work = ps.work;  // the choice of a start is not part of the budget
   plan.start = committed.node;
   plan.start_motion = committed.w;
   const auto search_deadline = t0 + std::chrono::microseconds(static_cast<long long>(opt.budget_ms * 1000));
@@ -523,6 +603,10 @@ StatusOr<Plan> PlanPath(const Dataset& ds, const BuiltGraph& g, const SynthesisI
                                ? ps.expansions
                                : std::min(ps.expansions + horizon_expansions, std::uint64_t(opt.max_expansions));
     }
+    if (opt.max_work > 0) {
+      const std::uint64_t spent = ps.work - start_work;
+      ps.work_limit = spent >= opt.max_work ? ps.work : ps.work + std::min(horizon_work, opt.max_work - spent);
+    }
     PathState root = committed;
     root.frames = 0;
     ps.expand(root, opt.horizon_frames);
@@ -550,6 +634,7 @@ StatusOr<Plan> PlanPath(const Dataset& ds, const BuiltGraph& g, const SynthesisI
     committed.frames = total_before + frames;
   }
   plan.expansions = ps.expansions;
+  plan.work = ps.work;
   plan.search_ms = MsSince(t0);
   plan.requested.clear();
   for (const auto& p : path.points) plan.requested.emplace_back(p.x(), p.z());
@@ -572,6 +657,7 @@ StatusOr<Plan> PlanPath(const Dataset& ds, const BuiltGraph& g, const SynthesisI
   plan.path_error_mean_m = traj.empty() ? 0 : sum / traj.size();
   plan.path_error_max_m = mx;
   if (!committed.finished) plan.optimal = false;
+  plan.path_remaining_m = committed.finished ? 0.0 : std::max(0.0, ps.length - committed.sigma);
   return plan;
 }
 

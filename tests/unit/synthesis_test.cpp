@@ -125,6 +125,7 @@ TEST(Synthesis, FollowsAStraightWalkClosely) {
   const auto traj = PlanRootTrajectory(f.g, f.idx, *plan);
   ASSERT_EQ(traj.size(), plan->frames);
   EXPECT_GT(traj.back().y(), 5.5) << "reaches the end of the path";
+  EXPECT_EQ(plan->path_remaining_m, 0.0);
   // 6 m at the walk's ~1.3 m/s: between 3.5 and 8 seconds.
   EXPECT_GT(plan->frames, 3.5 * 30);
   EXPECT_LT(plan->frames, 8 * 30);
@@ -173,14 +174,15 @@ TEST(Synthesis, BudgetTooSmallForAnySearchStillCompletesThePath) {
 }
 
 TEST(Synthesis, WorkBudgetGivesTheSamePlanEveryTime) {
-  // The budget is counted in expansions, not wall-clock time: however busy the machine, the same
+  // The budget is counted in frames scored, not wall-clock time: however busy the machine, the same
   // request gives the same plan (the service's plan cache and essgraph synth rely on it).
   const auto& f = BuiltinFixture::Get();
   auto path = ParsePathJson(R"({"points": [[0,0,0],[0,0,4],[2.5,0,8],[2.5,0,12]],
       "behaviours": [{"label": "walk", "from_m": 0, "to_m": 4}, {"label": "run", "from_m": 4, "to_m": 13}]})");
   ASSERT_TRUE(path.ok());
   const SearchOptions so = SearchOptionsForBudget(10);
-  EXPECT_EQ(so.max_expansions, 1600u);
+  EXPECT_EQ(so.max_work, 200000u);
+  EXPECT_EQ(so.max_expansions, 0u);
   std::vector<Plan> plans;
   for (int i = 0; i < 3; ++i) {
     auto p = PlanPath(f.ds, f.g, f.idx, *path, so);
@@ -190,6 +192,7 @@ TEST(Synthesis, WorkBudgetGivesTheSamePlanEveryTime) {
   for (const Plan& p : plans) {
     EXPECT_EQ(p.frames, plans[0].frames);
     EXPECT_EQ(p.expansions, plans[0].expansions);
+    EXPECT_EQ(p.work, plans[0].work);
     EXPECT_EQ(p.cost, plans[0].cost);
     ASSERT_EQ(p.steps.size(), plans[0].steps.size());
     for (std::size_t k = 0; k < p.steps.size(); ++k) {
@@ -359,8 +362,10 @@ TEST(SynthCli, WritesFramesReportAndPicture) {
                           " --format ply > " + (dir / "log.txt").string() + " 2>&1";
   ASSERT_EQ(std::system(cmd.c_str()), 0) << *ReadFileText(dir / "log.txt");
   auto report = nlohmann::json::parse(*ReadFileText(dir / "out/report.json"));
-  for (const char* key : {"frames", "cost", "path_error_mean_m", "path_error_max_m", "optimal", "search_ms", "segments"})
+  for (const char* key : {"frames", "cost", "path_error_mean_m", "path_error_max_m", "path_remaining_m", "optimal",
+                          "search_ms", "segments"})
     EXPECT_TRUE(report.contains(key)) << key;
+  EXPECT_EQ(report["path_remaining_m"], 0.0) << "the plan reaches the path's end";
   const std::uint32_t frames = report["frames"];
   EXPECT_GT(frames, 100u);
   std::uint32_t sum = 0;

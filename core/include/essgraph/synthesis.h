@@ -97,12 +97,16 @@ struct Plan {
   /// Distance of each frame's root to the path polyline (within 2 m of arc length of the plan's own
   /// travelled distance, so a path that crosses itself is measured against the right part).
   double path_error_mean_m = 0, path_error_max_m = 0;
+  /// Path constraints: metres of the path's length not reached (0: the plan gets to its end). A plan
+  /// cut short (an acyclic clip's end, the frame cap) has its deviation measured over what it did.
+  double path_remaining_m = 0;
   std::uint32_t label_mismatch_frames = 0;
   double timing_error_max_frames = 0;   ///< pose constraints: worst |arrival - requested|
   std::vector<double> timing_error_frames;  ///< per pose target
   bool optimal = false;             ///< the search finished within its budget (see docs/synthesis.md)
   double search_ms = 0;
   std::uint64_t expansions = 0;
+  std::uint64_t work = 0;           ///< path search: frames scored (SearchOptions::max_work's unit)
   std::vector<PlanSegment> segments;
   std::vector<Eigen::Vector2d> requested;  ///< path points (for pictures), empty for pose plans
 };
@@ -113,8 +117,13 @@ struct SearchOptions {
   /// not depend on the machine or its load, so the same request gives the same plan everywhere; with
   /// both set, whichever ends first ends the search. Pose plans are exact and ignore it.
   std::uint64_t max_expansions = 0;
-  std::uint32_t horizon_frames = 90;  ///< path search: plan this far ahead...
-  std::uint32_t commit_frames = 30;   ///< ...then keep this much and search again
+  /// Path search: a work budget in frames scored (0: none), the unit SearchOptionsForBudget uses: a
+  /// search's time is about proportional to it on any graph (an expansion scores every transition
+  /// of its frame, so its cost grows with the graph's out-degree). Deterministic like max_expansions;
+  /// the first of the limits reached ends the search.
+  std::uint64_t max_work = 0;
+  std::uint32_t horizon_frames = 60;  ///< path search: plan this far ahead...
+  std::uint32_t commit_frames = 20;   ///< ...then keep this much and search again
   std::uint32_t run_frames = 12;      ///< path search: original frames played between decisions
   /// Path search: children kept per decision, best first by cost + lower bound (0: all, exhaustive).
   std::size_t max_children = 5;
@@ -129,18 +138,20 @@ struct SearchOptions {
   const std::atomic<bool>* cancel = nullptr;
 };
 
-/// Expansions per millisecond of the path search on the reference machine (2 vCPU EPYC, one thread,
-/// built-in character; BENCHMARKS.md "Plan search budget"): how a budget in milliseconds becomes a
-/// work budget.
-inline constexpr double kSearchExpansionsPerMs = 160;
+/// Frames scored per millisecond of the path search on the reference machine (2 vCPU EPYC, one
+/// thread): how a budget in milliseconds becomes a work budget. Measured 23,100 on the built-in
+/// character and 20,600 on the 3,020-frame Bandai graph (BENCHMARKS.md "Plan search budget"); the
+/// lower figure, so that a budget holds on large graphs too. (Counting expansions instead, as before,
+/// made a 50 ms budget take 150 ms on the Bandai graph: its frames have 4x the transitions.)
+inline constexpr double kSearchWorkPerMs = 20000;
 
-/// Search options for a budget of `ms` milliseconds as a deterministic work budget: max_expansions =
-/// kSearchExpansionsPerMs x ms, so the same request gives the same plan on any machine and under any
-/// load; the wall clock (2 ms + 50 ms) only stops a search on a machine far slower or busier than
-/// the reference. Both essgraph synth and the service use it, so their plans agree.
+/// Search options for a budget of `ms` milliseconds as a deterministic work budget: max_work =
+/// kSearchWorkPerMs x ms, so the same request gives the same plan on any machine and under any load;
+/// the wall clock (2 ms + 50 ms) only stops a search on a machine far slower or busier than the
+/// reference. Both essgraph synth and the service use it, so their plans agree.
 inline SearchOptions SearchOptionsForBudget(double ms) {
   SearchOptions o;
-  o.max_expansions = static_cast<std::uint64_t>(std::max(1.0, ms * kSearchExpansionsPerMs));
+  o.max_work = static_cast<std::uint64_t>(std::max(1.0, ms * kSearchWorkPerMs));
   o.budget_ms = 2 * ms + 50;
   return o;
 }
