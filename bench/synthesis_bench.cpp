@@ -407,6 +407,7 @@ void BM_OfflineClip(benchmark::State& state) {
     auto s = MotionStream::Create(c->ds, c->g, c->idx, *c->ctx, std::move(*plan));
     if (!s.ok()) return state.SkipWithError(s.status().ToString().c_str());
     const auto t1 = Clock::now();
+    const MeshWriter writer(c->ds.topology, MeshFormat::kObj);  // as essgraph synth: no fsync per frame, one syncfs
     while (!s->done()) {
       auto f = s->Next();
       if (!f.ok()) return state.SkipWithError(f.status().ToString().c_str());
@@ -414,11 +415,14 @@ void BM_OfflineClip(benchmark::State& state) {
       if (write) {
         char name[32];
         std::snprintf(name, sizeof name, "frame_%05u.obj", f->index);
-        const Status st = WriteMeshFile(dir / name, c->ds.topology, FrameView(f->positions.data(), f->positions.rows(), 3),
-                                        MeshFormat::kObj);
+        const Status st = writer.Write(dir / name, FrameView(f->positions.data(), f->positions.rows(), 3), Sync::kNo);
         if (!st.ok()) return state.SkipWithError(st.ToString().c_str());
       }
       benchmark::DoNotOptimize(f->positions.data());
+    }
+    if (write) {
+      const Status st = SyncFileSystem(dir);
+      if (!st.ok()) return state.SkipWithError(st.ToString().c_str());
     }
     const double f_ms = MsSince(t1);
     plan_ms += p_ms;

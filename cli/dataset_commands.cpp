@@ -202,13 +202,15 @@ void RegisterDatasetCommands(CLI::App& app) {
       std::error_code ec;
       fs::create_directories(*out, ec);
       Progress progress("export " + c->name, static_cast<std::size_t>(lastf - *first + 1));
+      const MeshWriter writer(ds->topology, *fmt);
       for (long long f = *first; f <= lastf; ++f) {
         char name[64];
         std::snprintf(name, sizeof name, "%s_%05lld%s", c->name.c_str(), f, MeshFormatExtension(*fmt));
-        const Status st = WriteMeshFile(fs::path(*out) / name, ds->topology, c->frame(static_cast<std::uint32_t>(f)), *fmt);
+        const Status st = writer.Write(fs::path(*out) / name, c->frame(static_cast<std::uint32_t>(f)), Sync::kNo);
         if (!st.ok()) return Fail(st);
         progress.update(static_cast<std::size_t>(f - *first + 1));
       }
+      if (Status st = SyncFileSystem(*out); !st.ok()) return Fail(st);
       std::printf("wrote %lld frames of clip '%s' to %s\n", lastf - *first + 1, c->name.c_str(), out->c_str());
     });
   }

@@ -129,12 +129,15 @@ void RegisterSynthCommands(CLI::App& app) {
     if (!stream.ok()) return Fail(stream.status());
     const auto t0 = std::chrono::steady_clock::now();
     ProgressBar bar("frames");
+    // Frames are written without an fsync each (3x faster); one syncfs makes them durable before the
+    // report, which is written last (durably), so a report always describes frames that are on disk.
+    const MeshWriter writer(ds.topology, *fmt);
     while (!stream->done()) {
       auto f = stream->Next();
       if (!f.ok()) return Fail(f.status());
       char name[32];
       std::snprintf(name, sizeof name, "frame_%05u%s", f->index, MeshFormatExtension(*fmt));
-      if (Status st = WriteMeshFile(fs::path(a->out) / name, ds.topology, FrameView(f->positions.data(), f->positions.rows(), 3), *fmt);
+      if (Status st = writer.Write(fs::path(a->out) / name, FrameView(f->positions.data(), f->positions.rows(), 3), Sync::kNo);
           !st.ok())
         return Fail(st);
       bar.update(f->index + 1, stream->size());
@@ -142,6 +145,7 @@ void RegisterSynthCommands(CLI::App& app) {
       blended.push_back(f->blended);
     }
     bar.finish();
+    if (Status st = SyncFileSystem(a->out); !st.ok()) return Fail(st);
     const double synth_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     const Plan& p = *plan;
     std::uint32_t contact_frames = 0;

@@ -81,7 +81,7 @@ StatusOr<std::string> ReadFileText(const std::filesystem::path& path) {
   return std::string(bytes.begin(), bytes.end());
 }
 
-Status AtomicWriteFile(const std::filesystem::path& path, std::span<const std::uint8_t> bytes) {
+Status AtomicWriteFile(const std::filesystem::path& path, std::span<const std::uint8_t> bytes, Sync sync) {
   std::filesystem::path dir = path.parent_path();
   if (dir.empty()) dir = ".";
   std::error_code ec;
@@ -91,7 +91,7 @@ Status AtomicWriteFile(const std::filesystem::path& path, std::span<const std::u
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
   if (fd < 0) return InvalidArgumentError("cannot create " + tmp.string() + ": " + ErrnoText());
   Status st = WriteAll(fd, bytes.data(), bytes.size(), tmp.string());
-  if (st.ok() && ::fsync(fd) != 0) st = InternalError("fsync " + tmp.string() + ": " + ErrnoText());
+  if (st.ok() && sync == Sync::kYes && ::fsync(fd) != 0) st = InternalError("fsync " + tmp.string() + ": " + ErrnoText());
   if (::close(fd) != 0 && st.ok()) st = InternalError("close " + tmp.string() + ": " + ErrnoText());
   if (st.ok() && std::rename(tmp.c_str(), path.c_str()) != 0)
     st = InternalError("rename to " + path.string() + ": " + ErrnoText());
@@ -99,6 +99,7 @@ Status AtomicWriteFile(const std::filesystem::path& path, std::span<const std::u
     ::unlink(tmp.c_str());
     return st;
   }
+  if (sync == Sync::kNo) return Status::Ok();
   const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
   if (dfd >= 0) {
     ::fsync(dfd);
@@ -107,8 +108,19 @@ Status AtomicWriteFile(const std::filesystem::path& path, std::span<const std::u
   return Status::Ok();
 }
 
-Status AtomicWriteFile(const std::filesystem::path& path, const std::string& text) {
-  return AtomicWriteFile(path, std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()));
+Status AtomicWriteFile(const std::filesystem::path& path, const std::string& text, Sync sync) {
+  return AtomicWriteFile(path, std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()),
+                         sync);
+}
+
+Status SyncFileSystem(const std::filesystem::path& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return InvalidArgumentError("cannot open " + path.string() + ": " + ErrnoText());
+  const int rc = ::syncfs(fd);
+  const std::string err = rc != 0 ? ErrnoText() : std::string();
+  ::close(fd);
+  if (rc != 0) return InternalError("syncfs " + path.string() + ": " + err);
+  return Status::Ok();
 }
 
 std::uint64_t Hash64(std::span<const std::uint8_t> bytes, std::uint64_t seed) {

@@ -241,32 +241,32 @@ StatusOr<MeshFormat> ParseMeshFormat(const std::string& name) {
 
 const char* MeshFormatExtension(MeshFormat f) { return f == MeshFormat::kObj ? ".obj" : ".ply"; }
 
-Status WriteMeshFile(const fs::path& path, const Topology& topo, const FrameView& pos, MeshFormat format) {
-  std::string out;
+namespace {
+
+void AppendUint(std::string& out, std::uint32_t v) {
+  char buf[16];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  out.append(buf, r.ptr);
+}
+
+}  // namespace
+
+MeshWriter::MeshWriter(const Topology& topo, MeshFormat format)
+    : format_(format), num_faces_(static_cast<std::uint32_t>(topo.triangles.size())) {
   if (format == MeshFormat::kObj) {
-    out.reserve(pos.rows() * 40 + topo.triangles.size() * 24);
-    char buf[96];
-    for (Eigen::Index v = 0; v < pos.rows(); ++v) {
-      const int n = std::snprintf(buf, sizeof buf, "v %.9g %.9g %.9g\n", pos(v, 0), pos(v, 1), pos(v, 2));
-      out.append(buf, n);
-    }
+    faces_.reserve(topo.triangles.size() * 24);
     for (const Triangle& t : topo.triangles) {
-      const int n = std::snprintf(buf, sizeof buf, "f %u %u %u\n", t[0] + 1, t[1] + 1, t[2] + 1);
-      out.append(buf, n);
+      faces_ += "f ";
+      AppendUint(faces_, t[0] + 1);
+      faces_ += ' ';
+      AppendUint(faces_, t[1] + 1);
+      faces_ += ' ';
+      AppendUint(faces_, t[2] + 1);
+      faces_ += '\n';
     }
   } else {
-    out = "ply\nformat binary_little_endian 1.0\ncomment essgraph\nelement vertex " + std::to_string(pos.rows()) +
-          "\nproperty float x\nproperty float y\nproperty float z\nelement face " +
-          std::to_string(topo.triangles.size()) + "\nproperty list uchar int vertex_indices\nend_header\n";
-    const std::size_t header = out.size();
-    out.resize(header + pos.rows() * 12 + topo.triangles.size() * 13);
-    char* w = out.data() + header;
-    for (Eigen::Index v = 0; v < pos.rows(); ++v)
-      for (int k = 0; k < 3; ++k) {
-        const float c = pos(v, k);
-        std::memcpy(w, &c, 4);
-        w += 4;
-      }
+    faces_.resize(topo.triangles.size() * 13);
+    char* w = faces_.data();
     for (const Triangle& t : topo.triangles) {
       *w++ = 3;
       for (std::uint32_t i : t) {
@@ -276,7 +276,44 @@ Status WriteMeshFile(const fs::path& path, const Topology& topo, const FrameView
       }
     }
   }
-  return AtomicWriteFile(path, out);
+}
+
+Status MeshWriter::Write(const fs::path& path, const FrameView& pos, Sync sync) const {
+  std::string out;
+  if (format_ == MeshFormat::kObj) {
+    out.resize(pos.rows() * (1 + 3 * (1 + 18) + 1) + faces_.size());  // "v", 3 x (" " + number), "\n"
+    char* w = out.data();
+    for (Eigen::Index v = 0; v < pos.rows(); ++v) {
+      *w++ = 'v';
+      for (int k = 0; k < 3; ++k) {
+        *w++ = ' ';
+        // Shortest round-trip float: at most 15 characters ("-1.23456789e-10" style); 18 reserved.
+        w = std::to_chars(w, w + 18, pos(v, k)).ptr;
+      }
+      *w++ = '\n';
+    }
+    std::memcpy(w, faces_.data(), faces_.size());
+    out.resize(static_cast<std::size_t>(w - out.data()) + faces_.size());
+  } else {
+    out = "ply\nformat binary_little_endian 1.0\ncomment essgraph\nelement vertex " + std::to_string(pos.rows()) +
+          "\nproperty float x\nproperty float y\nproperty float z\nelement face " + std::to_string(num_faces_) +
+          "\nproperty list uchar int vertex_indices\nend_header\n";
+    const std::size_t header = out.size();
+    out.resize(header + pos.rows() * 12 + faces_.size());
+    char* w = out.data() + header;
+    for (Eigen::Index v = 0; v < pos.rows(); ++v)
+      for (int k = 0; k < 3; ++k) {
+        const float c = pos(v, k);
+        std::memcpy(w, &c, 4);
+        w += 4;
+      }
+    std::memcpy(w, faces_.data(), faces_.size());
+  }
+  return AtomicWriteFile(path, out, sync);
+}
+
+Status WriteMeshFile(const fs::path& path, const Topology& topo, const FrameView& pos, MeshFormat format) {
+  return MeshWriter(topo, format).Write(path, pos, Sync::kYes);
 }
 
 bool NaturalLess(const std::string& a, const std::string& b) {

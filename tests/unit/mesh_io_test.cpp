@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <fstream>
+#include <random>
 
 #include "essgraph/dataset_file.h"
 #include "essgraph/dataset_loader.h"
@@ -57,6 +59,37 @@ TEST(MeshIo, ReadsOff) {
   EXPECT_EQ(m->positions.rows(), 4);
   EXPECT_FLOAT_EQ(m->positions(2, 1), 1.0f);
   EXPECT_EQ(m->faces[1], (std::vector<std::uint32_t>{0, 2, 3}));
+}
+
+TEST(MeshIo, MeshWriterRoundTripsEveryFloatBitExactly) {
+  // 3,000 vertices of random floats over 30 orders of magnitude, both signs, written without fsync
+  // (as essgraph synth writes frames) and read back bit-exact; the OBJ text is the shortest decimal.
+  const fs::path dir = ScratchDir();
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> mant(-1.f, 1.f);
+  std::uniform_int_distribution<int> expo(-15, 15);
+  const std::uint32_t nv = 3000;
+  FramePositions p(nv, 3);
+  for (std::uint32_t v = 0; v < nv; ++v)
+    for (int k = 0; k < 3; ++k) p(v, k) = std::ldexp(mant(rng), expo(rng));
+  p.row(0) << 0.1f, -0.0025f, 3.14159274f;
+  Topology topo{nv, {}};
+  for (std::uint32_t v = 0; v + 2 < nv; v += 3) topo.triangles.push_back({v, v + 1, v + 2});
+  for (MeshFormat f : {MeshFormat::kObj, MeshFormat::kPly}) {
+    const MeshWriter writer(topo, f);
+    const fs::path file = dir / (std::string("w") + MeshFormatExtension(f));
+    ASSERT_TRUE(writer.Write(file, FrameView(p.data(), nv, 3), Sync::kNo).ok());
+    auto m = ReadMeshFile(file);
+    ASSERT_TRUE(m.ok()) << m.status().ToString();
+    EXPECT_EQ(TriangulateFaces(m->faces, nv), topo) << file;
+    EXPECT_TRUE((m->positions.array() == p.array()).all()) << file;
+  }
+  ASSERT_TRUE(SyncFileSystem(dir).ok());
+  const auto text = ReadFileText(dir / "w.obj");
+  ASSERT_TRUE(text.ok());
+  EXPECT_EQ(text->substr(0, 24), "v 0.1 -0.0025 3.1415927\n");
+  EXPECT_NE(text->find("\nf 1 2 3\nf 4 5 6\n"), std::string::npos);
+  EXPECT_FALSE(SyncFileSystem(dir / "missing").ok());
 }
 
 TEST(MeshIo, ObjAndPlyRoundTripExactly) {

@@ -15,10 +15,20 @@ namespace essgraph {
 StatusOr<std::vector<std::uint8_t>> ReadFileBytes(const std::filesystem::path& path);
 StatusOr<std::string> ReadFileText(const std::filesystem::path& path);
 
-/// Writes atomically: a temporary file in the same directory, fsync, rename over `path`, fsync of the
-/// directory. Readers see the old file or the new one, never a partial one.
-Status AtomicWriteFile(const std::filesystem::path& path, std::span<const std::uint8_t> bytes);
-Status AtomicWriteFile(const std::filesystem::path& path, const std::string& text);
+/// Whether AtomicWriteFile waits for the data to reach the disk.
+enum class Sync : bool {
+  kNo,   ///< rename only: atomic for readers, not durable until the file system is synced (SyncFileSystem)
+  kYes,  ///< fsync of the file before the rename and of the directory after it
+};
+
+/// Writes atomically: a temporary file in the same directory, (fsync,) rename over `path`, (fsync of
+/// the directory). Readers see the old file or the new one, never a partial one.
+Status AtomicWriteFile(const std::filesystem::path& path, std::span<const std::uint8_t> bytes, Sync sync = Sync::kYes);
+Status AtomicWriteFile(const std::filesystem::path& path, const std::string& text, Sync sync = Sync::kYes);
+
+/// Flushes the file system holding `path` (syncfs): one call makes many Sync::kNo writes durable
+/// (e.g. the frames of a clip, before its report is written with Sync::kYes).
+Status SyncFileSystem(const std::filesystem::path& path);
 
 /// A fast non-cryptographic 64-bit checksum (4 lanes of 64-bit multiply-rotate over 8-byte words, then
 /// a tail and an avalanche). Used to detect corrupt or truncated files and as a content hash.
