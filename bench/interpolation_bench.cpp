@@ -132,18 +132,23 @@ void BM_PoissonConstrainedRefactor(benchmark::State& state) {
   SetLabels(state, *Pick(int(state.range(0))));
 }
 
+// Arg 1: the implementation (GeodesicKernel: 1 scalar, the original form; 2 portable; 3 avx2, which runs
+// as portable where the CPU lacks AVX2 + FMA; the label says what ran).
 void BM_TriangleGeodesicClosedForm(benchmark::State& state) {
   const Case* c = Pick(int(state.range(0)));
   const InterpolationContext* ctx = Context(int(state.range(0)));
   if (!c || !ctx) return state.SkipWithError(kNoData);
+  const auto kernel = GeodesicKernel(state.range(1));
   const RigidAlignment al = AlignForInterpolation(*ctx, View(c->a), View(c->b));
   std::vector<TriangleEdges> edges;
   for (auto _ : state) {
-    InterpolateTriangleEdges(*ctx, View(c->a), View(c->b), al, 0.37, edges);
+    InterpolateTriangleEdges(*ctx, View(c->a), View(c->b), al, 0.37, edges, kernel);
     benchmark::DoNotOptimize(edges.data());
   }
   state.SetItemsProcessed(int64_t(state.iterations()) * c->topology.num_triangles());
   SetLabels(state, *c);
+  state.SetLabel(std::string(GeodesicKernelName(ResolveGeodesicKernel(kernel))) + ", " +
+                 std::to_string(c->topology.num_vertices) + " V");
 }
 
 void BM_TriangleGeodesicReference(benchmark::State& state) {
@@ -217,7 +222,7 @@ void BM_LinearInterpolate(benchmark::State& state) {
 
 BENCHMARK(BM_PoissonFactorise)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->MinTime(1.0);
 BENCHMARK(BM_PoissonConstrainedRefactor)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->MinTime(1.0);
-BENCHMARK(BM_TriangleGeodesicClosedForm)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond)->MinTime(1.0);
+BENCHMARK(BM_TriangleGeodesicClosedForm)->ArgsProduct({{0, 1}, {1, 2, 3}})->Unit(benchmark::kMicrosecond)->MinTime(1.0);
 BENCHMARK(BM_TriangleGeodesicReference)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond)->MinTime(1.0);
 BENCHMARK(BM_PoissonBuildRhs)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond)->MinTime(1.0);
 BENCHMARK(BM_PoissonSolve)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond)->MinTime(1.0);

@@ -17,7 +17,8 @@ file(GLOB ESSGRAPH_UNIT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/un
 add_executable(essgraph_unit_tests ${ESSGRAPH_UNIT_SOURCES})
 target_link_libraries(essgraph_unit_tests PRIVATE essgraph::core GTest::gtest GTest::gtest_main
                       nlohmann_json::nlohmann_json essgraph_warnings)
-target_include_directories(essgraph_unit_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/unit)
+# core/src for geodesic_kernel.h (interpolation_test checks the batched kernel's elementary functions).
+target_include_directories(essgraph_unit_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/unit ${PROJECT_SOURCE_DIR}/core/src)
 # Defaults for where data lives; the environment variables of the same names override them.
 target_compile_definitions(essgraph_unit_tests PRIVATE
   ESSGRAPH_SHARED_DATA_DEFAULT="${ESSGRAPH_SHARED_DATA}"

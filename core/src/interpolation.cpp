@@ -6,8 +6,13 @@
 #include <algorithm>
 #include <cassert>
 #include <cmath>
+#include <cstdlib>
+#include <cstring>
 #include <string>
 #include <utility>
+
+#include "cephes_math.h"
+#include "geodesic_kernel.h"
 
 namespace essgraph {
 namespace {
@@ -52,28 +57,12 @@ inline void Edges(const FrameView& f, const Triangle& t, Eigen::Vector3d& e1, Ei
   e2 = Row(f, t[1]) - v3;
 }
 
-// atan2(y, x) for x, y >= 0, not both 0, in [0, pi/2], within 5e-16 relative: the Cephes rational
-// approximation after reduction to |t| <= tan(pi/8) (the same as pose_distance.cpp; 3x faster than atan2).
-inline double AtanPositive(double y, double x) {
-  const bool swap = y > x;
-  const double num = swap ? x : y, den = swap ? y : x;
-  const bool mid = num > 0.41421356237309503 * den;
-  const double t = (mid ? num - den : num) / (mid ? num + den : den);
-  const double z = t * t;
-  const double p = (((-8.750608600031904122785E-1 * z - 1.615753718733365076637E1) * z - 7.500855792314704667340E1) * z -
-                    1.228866684490136173410E2) * z - 6.485021904942025371773E1;
-  const double q = ((((z + 2.485846490142306297962E1) * z + 1.650270098316988542046E2) * z + 4.328810604912902668951E2) * z +
-                    4.853903996359136964868E2) * z + 1.945506571482613964425E2;
-  const double r = t + t * z * (p / q) + (mid ? 0.78539816339744830962 : 0.0);
-  return swap ? 1.57079632679489661923 - r : r;
-}
-
 /// Rotation power R^lambda of a unit quaternion along the shortest geodesic (w >= 0).
 inline Eigen::Matrix3d RotationPower(Eigen::Quaterniond q, double lambda) {
   if (q.w() < 0) q.coeffs() = -q.coeffs();
   const double vn = q.vec().norm();
   if (!(vn > 0)) return Eigen::Matrix3d::Identity();
-  const double half = AtanPositive(vn, q.w());  // [0, pi/2]
+  const double half = cephes::AtanPositive(vn, q.w());  // [0, pi/2]
   const double scale = std::sin(lambda * half) / vn;
   const Eigen::Quaterniond ql(std::cos(lambda * half), scale * q.x(), scale * q.y(), scale * q.z());
   return ql.toRotationMatrix();
@@ -136,11 +125,76 @@ void ForEachTrianglePair(const std::vector<Triangle>& tris, const FrameView& a, 
   }
 }
 
+/// One triangle by the scalar form (the batched kernel's fallback).
+struct ScalarFallback {
+  const std::vector<Triangle>* tris;
+  const FrameView* a;
+  const FrameView* b;
+  Eigen::Matrix3d ry;
+  double lambda;
+  TriangleEdges* out;
+
+  static void Run(void* context, std::size_t k) {
+    const ScalarFallback& f = *static_cast<const ScalarFallback*>(context);
+    Eigen::Vector3d ea1, ea2, eb1, eb2;
+    Edges(*f.a, (*f.tris)[k], ea1, ea2);
+    Edges(*f.b, (*f.tris)[k], eb1, eb2);
+    f.out[k] = GeodesicEdges(ea1, ea2, Eigen::Vector3d(f.ry * eb1), Eigen::Vector3d(f.ry * eb2), f.lambda);
+  }
+};
+
+bool CpuHasAvx2Fma() {
+#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
+  static const bool has = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  return has && geodesic_kernel::Avx2Compiled();
+#else
+  return false;
+#endif
+}
+
+GeodesicKernel KernelFromEnvironment() {
+  static const GeodesicKernel k = [] {
+    const char* v = std::getenv("ESSGRAPH_GEODESIC_KERNEL");
+    if (v == nullptr) return GeodesicKernel::kAuto;
+    if (std::strcmp(v, "scalar") == 0) return GeodesicKernel::kScalar;
+    if (std::strcmp(v, "portable") == 0) return GeodesicKernel::kPortable;
+    if (std::strcmp(v, "avx2") == 0) return GeodesicKernel::kAvx2;
+    return GeodesicKernel::kAuto;
+  }();
+  return k;
+}
+
 void GeodesicEdgesAll(const std::vector<Triangle>& tris, const FrameView& a, const FrameView& b,
-                      const RigidAlignment& alignment, double lambda, std::vector<TriangleEdges>& out) {
-  ForEachTrianglePair(tris, a, b, alignment, out,
-                      [lambda](const Eigen::Vector3d& ea1, const Eigen::Vector3d& ea2, const Eigen::Vector3d& eb1,
-                               const Eigen::Vector3d& eb2) { return GeodesicEdges(ea1, ea2, eb1, eb2, lambda); });
+                      const RigidAlignment& alignment, double lambda, std::vector<TriangleEdges>& out,
+                      GeodesicKernel kernel) {
+  assert(a.rows() == b.rows());
+  kernel = ResolveGeodesicKernel(kernel);
+  if (kernel == GeodesicKernel::kScalar) {
+    ForEachTrianglePair(tris, a, b, alignment, out,
+                        [lambda](const Eigen::Vector3d& ea1, const Eigen::Vector3d& ea2, const Eigen::Vector3d& eb1,
+                                 const Eigen::Vector3d& eb2) { return GeodesicEdges(ea1, ea2, eb1, eb2, lambda); });
+    return;
+  }
+  out.resize(tris.size());
+  ScalarFallback fallback{&tris, &a, &b, alignment.rotation(), lambda, out.data()};
+  geodesic_kernel::Args args;
+  args.a = a.data();
+  args.b = b.data();
+  static_assert(sizeof(Triangle) == 3 * sizeof(std::uint32_t) && sizeof(TriangleEdges) == 6 * sizeof(double));
+  args.triangles = tris.empty() ? nullptr : tris.front().data();
+  args.num_triangles = tris.size();
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) args.ry[3 * r + c] = fallback.ry(r, c);
+  args.lambda = lambda;
+  args.degenerate_edge = kDegenerateEdge;
+  args.degenerate_double_area = kDegenerateDoubleArea;
+  args.out = out.empty() ? nullptr : out.front().data();
+  args.fallback = &ScalarFallback::Run;
+  args.fallback_context = &fallback;
+  if (kernel == GeodesicKernel::kAvx2)
+    geodesic_kernel::RunAvx2(args);
+  else
+    geodesic_kernel::RunPortable(args);
 }
 
 Eigen::Matrix3d FrameMatrix(const Eigen::Vector3d& e1, const Eigen::Vector3d& e2) {
@@ -156,6 +210,27 @@ Eigen::Vector3d AlignedMean(const Eigen::Vector3d& mean_b, const RigidAlignment&
 
 }  // namespace
 
+GeodesicKernel ResolveGeodesicKernel(GeodesicKernel requested) {
+  if (requested == GeodesicKernel::kAuto) requested = KernelFromEnvironment();
+  if (requested == GeodesicKernel::kAuto) requested = GeodesicKernel::kAvx2;
+  if (requested == GeodesicKernel::kAvx2 && !CpuHasAvx2Fma()) requested = GeodesicKernel::kPortable;
+  return requested;
+}
+
+const char* GeodesicKernelName(GeodesicKernel kernel) {
+  switch (kernel) {
+    case GeodesicKernel::kScalar:
+      return "scalar";
+    case GeodesicKernel::kPortable:
+      return "portable";
+    case GeodesicKernel::kAvx2:
+      return "avx2";
+    case GeodesicKernel::kAuto:
+      break;
+  }
+  return "auto";
+}
+
 StatusOr<InterpolationContext> InterpolationContext::Create(const Topology& topology, const FrameView& reference) {
   ESSGRAPH_ASSIGN_OR_RETURN(PoissonSolver solver, PoissonSolver::Create(topology, reference));
   InterpolationContext ctx{std::move(solver), VertexAreaWeights(topology, reference)};
@@ -167,13 +242,15 @@ RigidAlignment AlignForInterpolation(const InterpolationContext& context, const 
 }
 
 void InterpolateTriangleEdges(const Topology& topology, const FrameView& a, const FrameView& b,
-                              const RigidAlignment& alignment, double lambda, std::vector<TriangleEdges>& out) {
-  GeodesicEdgesAll(topology.triangles, a, b, alignment, lambda, out);
+                              const RigidAlignment& alignment, double lambda, std::vector<TriangleEdges>& out,
+                              GeodesicKernel kernel) {
+  GeodesicEdgesAll(topology.triangles, a, b, alignment, lambda, out, kernel);
 }
 
 void InterpolateTriangleEdges(const InterpolationContext& context, const FrameView& a, const FrameView& b,
-                              const RigidAlignment& alignment, double lambda, std::vector<TriangleEdges>& out) {
-  GeodesicEdgesAll(context.solver.triangles(), a, b, alignment, lambda, out);
+                              const RigidAlignment& alignment, double lambda, std::vector<TriangleEdges>& out,
+                              GeodesicKernel kernel) {
+  GeodesicEdgesAll(context.solver.triangles(), a, b, alignment, lambda, out, kernel);
 }
 
 void InterpolateTriangleEdgesReference(const Topology& topology, const FrameView& a, const FrameView& b,
@@ -218,7 +295,7 @@ StatusOr<InterpolationResult> InterpolatePosesWithAlignment(const InterpolationC
                                                                 : options.weights);
   const PoissonSolver& solver = context.solver;
   std::vector<TriangleEdges> edges;
-  GeodesicEdgesAll(solver.triangles(), a, b, result.alignment, lambda, edges);
+  GeodesicEdgesAll(solver.triangles(), a, b, result.alignment, lambda, edges, options.kernel);
   PositionsXd rhs, x;
   solver.BuildRhs(edges, rhs);
   ESSGRAPH_RETURN_IF_ERROR(solver.Solve(rhs, options.constraints, x));

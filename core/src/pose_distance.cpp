@@ -7,6 +7,8 @@
 #include <cassert>
 #include <cmath>
 
+#include "cephes_math.h"
+
 namespace essgraph {
 namespace {
 
@@ -85,23 +87,6 @@ RigidAlignment AlignmentFromSums(double c, double s, double amx, double amz, dou
   const double cy = std::cos(r.yaw), sy = std::sin(r.yaw);
   r.translation = Eigen::Vector2d(amx - (cy * bmx + sy * bmz), amz - (-sy * bmx + cy * bmz));
   return r;
-}
-
-// atan2(y, x) for x, y >= 0, not both 0, in [0, pi/2]: 3x faster than std::atan2 and within 5e-16 relative
-// (tested against it). Reduction to |t| <= tan(pi/8), then the Cephes rational approximation of atan.
-inline double AtanPositive(double y, double x) {
-  // Written with selects rather than branches: which case applies is data-dependent and unpredictable.
-  const bool swap = y > x;
-  const double num = swap ? x : y, den = swap ? y : x;  // num / den in [0, 1]
-  const bool mid = num > 0.41421356237309503 * den;     // atan(t) = pi/4 + atan((t - 1) / (t + 1))
-  const double t = (mid ? num - den : num) / (mid ? num + den : den);
-  const double z = t * t;
-  const double p = (((-8.750608600031904122785E-1 * z - 1.615753718733365076637E1) * z - 7.500855792314704667340E1) * z -
-                    1.228866684490136173410E2) * z - 6.485021904942025371773E1;
-  const double q = ((((z + 2.485846490142306297962E1) * z + 1.650270098316988542046E2) * z + 4.328810604912902668951E2) * z +
-                    4.853903996359136964868E2) * z + 1.945506571482613964425E2;
-  const double r = t + t * z * (p / q) + (mid ? 0.78539816339744830962 : 0.0);
-  return swap ? 1.57079632679489661923 - r : r;
 }
 
 // atanh(x) for 0 <= x <= 0.5 (Cephes rational approximation), within 3e-16 relative; exactly 0 at 0.
@@ -255,7 +240,7 @@ double PoseDistanceAtYaw(const BasicPoseFeatures<Scalar>& a, const BasicPoseFeat
     const double pz = aw * tz - tw * az - (ax * ty - ay * tx);
     // rot = p * q_phi, conjugate (by q_a) to q_y q_b q_phi conj(q_a): the same angle
     const double rw = pw * c3 - pz * s3, rx = px * c3 + py * s3, ry = py * c3 - px * s3, rz = pz * c3 + pw * s3;
-    sum_theta += AtanPositive(std::sqrt(rx * rx + ry * ry + rz * rz), std::abs(rw));
+    sum_theta += cephes::AtanPositive(std::sqrt(rx * rx + ry * ry + rz * rz), std::abs(rw));
   }
   return 2.0 * sum_theta + kInvSqrt2 * sum_log_s;
 }

@@ -80,6 +80,19 @@ struct InterpolationContext {
   std::vector<double> alignment_weights;
 };
 
+/// Implementation of the per-triangle closed form. All give the same edges up to round-off (~1e-15
+/// relative); kAuto is the fastest the machine has.
+enum class GeodesicKernel {
+  kAuto,      ///< ESSGRAPH_GEODESIC_KERNEL (scalar, portable or avx2) if set, else kAvx2 if available, else kPortable
+  kScalar,    ///< one triangle at a time with Eigen and libm (the original form; also the others' fallback)
+  kPortable,  ///< batched and vectorised with the baseline instruction set (SSE2 on x86-64)
+  kAvx2,      ///< batched, AVX2 + FMA (runtime dispatch); kPortable where the CPU or the build lacks them
+};
+/// What `requested` runs as on this machine (never kAuto).
+GeodesicKernel ResolveGeodesicKernel(GeodesicKernel requested);
+/// "scalar", "portable", "avx2" or "auto".
+const char* GeodesicKernelName(GeodesicKernel kernel);
+
 /// Per-call choices. All optional.
 struct InterpolationOptions {
   /// The motion taking b onto a. Empty: AlignOnFloor(a, b, weights) (see below).
@@ -92,6 +105,8 @@ struct InterpolationOptions {
   /// Soft positional constraints for the Poisson solve (geodesic only; see poisson.h): vertex targets
   /// in output coordinates. Each distinct (vertex, weight) set is factored once and cached.
   std::span<const PositionConstraint> constraints;
+  /// Implementation of the per-triangle part (for tests and benchmarks).
+  GeodesicKernel kernel = GeodesicKernel::kAuto;
 };
 
 /// Interpolated pose and the alignment that was applied to b.
@@ -124,10 +139,12 @@ FramePositions LinearInterpolate(const FrameView& a, const FrameView& b, double 
 /// Per-triangle target edges T(lambda) [a1 - a3, a2 - a3] (#F, Topology order) for b moved by
 /// `alignment` (closed form). out is resized. \pre a.rows() == b.rows(), indices in range.
 void InterpolateTriangleEdges(const Topology& topology, const FrameView& a, const FrameView& b,
-                              const RigidAlignment& alignment, double lambda, std::vector<TriangleEdges>& out);
+                              const RigidAlignment& alignment, double lambda, std::vector<TriangleEdges>& out,
+                              GeodesicKernel kernel = GeodesicKernel::kAuto);
 /// The same with the context's triangles.
 void InterpolateTriangleEdges(const InterpolationContext& context, const FrameView& a, const FrameView& b,
-                              const RigidAlignment& alignment, double lambda, std::vector<TriangleEdges>& out);
+                              const RigidAlignment& alignment, double lambda, std::vector<TriangleEdges>& out,
+                              GeodesicKernel kernel = GeodesicKernel::kAuto);
 /// Reference implementation of the same: 3x3 frames, T = R_y F_b F_a^-1, polar by JacobiSVD, log R by
 /// angle-axis, S^lambda by SelfAdjointEigenSolver. For tests and benchmarks (7-8x slower).
 void InterpolateTriangleEdgesReference(const Topology& topology, const FrameView& a, const FrameView& b,
