@@ -19,6 +19,35 @@ struct PoissonSolver::Factorization {
   ConstraintKey key;
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt;
   std::vector<std::uint8_t> constrained;  ///< per component: placed by constraints (not pinned, not centred)
+  /// The strictly lower factor L of the LDLT by rows (compressed: row i is entries [row_start[i],
+  /// row_start[i + 1]) of col / val), and 1 / D: the solve's forward sweep reads rows, the backward sweep
+  /// the columns of ldlt's own storage, so both are gathers (dot products) rather than scatters.
+  std::vector<int> row_start, col;
+  std::vector<double> val, inv_d;
+
+  void PrepareSolve() {
+    const auto& lm = ldlt.matrixL().nestedExpression();
+    const Eigen::Index n = lm.cols();
+    const int* outer = lm.outerIndexPtr();
+    const int* nnz = lm.innerNonZeroPtr();
+    const int* inner = lm.innerIndexPtr();
+    const double* v = lm.valuePtr();
+    row_start.assign(std::size_t(n + 1), 0);
+    for (Eigen::Index j = 0; j < n; ++j)
+      for (int p = outer[j], end = nnz ? outer[j] + nnz[j] : outer[j + 1]; p < end; ++p) ++row_start[inner[p] + 1];
+    for (Eigen::Index i = 0; i < n; ++i) row_start[i + 1] += row_start[i];
+    col.resize(std::size_t(row_start[n]));
+    val.resize(col.size());
+    std::vector<int> fill(row_start.begin(), row_start.end() - 1);
+    for (Eigen::Index j = 0; j < n; ++j)  // increasing j: each row's columns come out sorted
+      for (int p = outer[j], end = nnz ? outer[j] + nnz[j] : outer[j + 1]; p < end; ++p) {
+        const int k = fill[inner[p]]++;
+        col[k] = int(j);
+        val[k] = v[p];
+      }
+    inv_d.resize(std::size_t(n));
+    for (Eigen::Index j = 0; j < n; ++j) inv_d[j] = 1.0 / ldlt.vectorD()[j];
+  }
 };
 
 struct PoissonSolver::Cache {
@@ -67,6 +96,7 @@ struct PoissonSolverAccess {
       return InternalError("Poisson solver: the system matrix is not positive definite (smallest LDLT pivot " +
                            std::to_string(dmin) + "); the reference pose is probably too close to degenerate");
     }
+    f->PrepareSolve();
     f->key = std::move(key);
     return std::shared_ptr<const PoissonSolver::Factorization>(std::move(f));
   }
@@ -122,59 +152,54 @@ struct PoissonSolverAccess {
     return *f;
   }
 
+  /// s -= sum_p val[p] y_{index[p]} over p in [begin, end) for the three coordinates of y (#V rows of
+  /// kStride doubles, the fourth a pad so that a row is two SSE2 pairs). Two partial sums: one chain of
+  /// dependent additions would make the sweep latency-bound (a row or column of L has ~20-40 entries).
+  static constexpr std::ptrdiff_t kStride = 4;
+  static void SubtractSparseDot(const int* index, const double* val, int begin, int end, const double* y,
+                                double* s) {
+    double a[kStride] = {}, b[kStride] = {};
+    int p = begin;
+    for (; p + 1 < end; p += 2) {
+      const double* yi = y + kStride * index[p];
+      const double* yk = y + kStride * index[p + 1];
+      for (int c = 0; c < kStride; ++c) {
+        a[c] += val[p] * yi[c];
+        b[c] += val[p + 1] * yk[c];
+      }
+    }
+    if (p < end)
+      for (int c = 0; c < kStride; ++c) a[c] += val[p] * y[kStride * index[p] + c];
+    for (int c = 0; c < kStride; ++c) s[c] -= a[c] + b[c];
+  }
+
   /// x = A^-1 b with A = P^T L D L^T P from the LDLT, all three coordinates in one pass over L (Eigen's
   /// solve walks L once per right-hand-side column; interleaving the columns reads L once per sweep).
+  /// Forward by the rows of L, backward by its columns: both sweeps are dot products.
   static void InterleavedSolve(const PoissonSolver::Factorization& f, const PositionsXd& b, PositionsXd& x) {
     const auto& lm = f.ldlt.matrixL().nestedExpression();  // strictly lower, column-major (unit diagonal implied)
     const auto& perm = f.ldlt.permutationP().indices();
-    const auto& diag = f.ldlt.vectorD();
     const Eigen::Index n = b.rows();
-    std::vector<double> y(std::size_t(3 * n));
+    std::vector<double> y(std::size_t(kStride * n), 0.0);
     for (Eigen::Index i = 0; i < n; ++i) {
-      double* yi = &y[std::size_t(3 * perm[i])];
+      double* yi = &y[std::size_t(kStride * perm[i])];
       yi[0] = b(i, 0);
       yi[1] = b(i, 1);
       yi[2] = b(i, 2);
     }
+    double* yp = y.data();
+    for (Eigen::Index i = 0; i < n; ++i)  // L y = b
+      SubtractSparseDot(f.col.data(), f.val.data(), f.row_start[i], f.row_start[i + 1], yp, yp + kStride * i);
     const int* outer = lm.outerIndexPtr();
     const int* nnz = lm.innerNonZeroPtr();  // null when compressed
-    const int* inner = lm.innerIndexPtr();
-    const double* val = lm.valuePtr();
-    double* yp = y.data();
-    for (Eigen::Index j = 0; j < n; ++j) {  // L y = b
-      const double y0 = yp[3 * j], y1 = yp[3 * j + 1], y2 = yp[3 * j + 2];
-      const int end = nnz ? outer[j] + nnz[j] : outer[j + 1];
-      for (int p = outer[j]; p < end; ++p) {
-        double* yi = yp + 3 * std::ptrdiff_t(inner[p]);
-        const double l = val[p];
-        yi[0] -= l * y0;
-        yi[1] -= l * y1;
-        yi[2] -= l * y2;
-      }
-    }
-    for (Eigen::Index j = 0; j < n; ++j) {  // D
-      const double inv = 1.0 / diag[j];
-      yp[3 * j] *= inv;
-      yp[3 * j + 1] *= inv;
-      yp[3 * j + 2] *= inv;
-    }
-    for (Eigen::Index j = n - 1; j >= 0; --j) {  // L^T y = y
-      double s0 = yp[3 * j], s1 = yp[3 * j + 1], s2 = yp[3 * j + 2];
-      const int end = nnz ? outer[j] + nnz[j] : outer[j + 1];
-      for (int p = outer[j]; p < end; ++p) {
-        const double* yi = yp + 3 * std::ptrdiff_t(inner[p]);
-        const double l = val[p];
-        s0 -= l * yi[0];
-        s1 -= l * yi[1];
-        s2 -= l * yi[2];
-      }
-      yp[3 * j] = s0;
-      yp[3 * j + 1] = s1;
-      yp[3 * j + 2] = s2;
+    for (Eigen::Index j = n - 1; j >= 0; --j) {  // L^T x = D^-1 y
+      double* yj = yp + kStride * j;
+      for (int c = 0; c < kStride; ++c) yj[c] *= f.inv_d[std::size_t(j)];
+      SubtractSparseDot(lm.innerIndexPtr(), lm.valuePtr(), outer[j], nnz ? outer[j] + nnz[j] : outer[j + 1], yp, yj);
     }
     x.resize(n, 3);
     for (Eigen::Index i = 0; i < n; ++i) {
-      const double* yi = &y[std::size_t(3 * perm[i])];
+      const double* yi = &y[std::size_t(kStride * perm[i])];
       x(i, 0) = yi[0];
       x(i, 1) = yi[1];
       x(i, 2) = yi[2];
