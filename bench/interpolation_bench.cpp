@@ -1,7 +1,9 @@
 // Pose interpolation for synthesis (interpolation.h, poisson.h). Measures, in one run:
 //   PoissonSolver::Create (assembly + sparse LDLT), and a constrained refactorisation (50 vertices)
 //   per frame: the per-triangle geodesic part (polar / log / exp, closed form vs the 3x3 SVD reference),
-//   BuildRhs, Solve (3 back-substitutions), the whole InterpolatePoses, and LinearInterpolate (baseline)
+//   BuildRhs, Solve (3 back-substitutions), the three together (the goal's "interpolated frame"), the
+//   whole InterpolatePoses, and LinearInterpolate (baseline); the per-triangle part and the frame for each
+//   implementation (scalar: the original form, portable, avx2), so that they compare within one run,
 // on a closed capped tube of 10 002 vertices / 20 000 triangles built in code (Arg 0) and on the crane
 // capture (10 002 vertices / 20 000 triangles, frames 0 and 120) if extracted (Arg 1).
 #include <benchmark/benchmark.h>
@@ -134,21 +136,36 @@ void BM_PoissonConstrainedRefactor(benchmark::State& state) {
 
 // Arg 1: the implementation (GeodesicKernel: 1 scalar, the original form; 2 portable; 3 avx2, which runs
 // as portable where the CPU lacks AVX2 + FMA; the label says what ran).
+/// A case, its context, the alignment and the kernel of Arg 1 (nullptr case: the data is missing).
+struct KernelRun {
+  const Case* c = nullptr;
+  const InterpolationContext* ctx = nullptr;
+  GeodesicKernel kernel = GeodesicKernel::kAuto;
+  RigidAlignment al;
+};
+
+KernelRun PrepareKernelRun(benchmark::State& state) {
+  KernelRun r{Pick(int(state.range(0))), Context(int(state.range(0))), GeodesicKernel(state.range(1)), {}};
+  if (!r.c || !r.ctx) {
+    state.SkipWithError(kNoData);
+    r.c = nullptr;
+    return r;
+  }
+  r.al = AlignForInterpolation(*r.ctx, View(r.c->a), View(r.c->b));
+  state.SetLabel(std::string(GeodesicKernelName(ResolveGeodesicKernel(r.kernel))) + ", " +
+                 std::to_string(r.c->topology.num_vertices) + " V");
+  return r;
+}
+
 void BM_TriangleGeodesicClosedForm(benchmark::State& state) {
-  const Case* c = Pick(int(state.range(0)));
-  const InterpolationContext* ctx = Context(int(state.range(0)));
-  if (!c || !ctx) return state.SkipWithError(kNoData);
-  const auto kernel = GeodesicKernel(state.range(1));
-  const RigidAlignment al = AlignForInterpolation(*ctx, View(c->a), View(c->b));
+  const KernelRun r = PrepareKernelRun(state);
+  if (!r.c) return;
   std::vector<TriangleEdges> edges;
   for (auto _ : state) {
-    InterpolateTriangleEdges(*ctx, View(c->a), View(c->b), al, 0.37, edges, kernel);
+    InterpolateTriangleEdges(*r.ctx, View(r.c->a), View(r.c->b), r.al, 0.37, edges, r.kernel);
     benchmark::DoNotOptimize(edges.data());
   }
-  state.SetItemsProcessed(int64_t(state.iterations()) * c->topology.num_triangles());
-  SetLabels(state, *c);
-  state.SetLabel(std::string(GeodesicKernelName(ResolveGeodesicKernel(kernel))) + ", " +
-                 std::to_string(c->topology.num_vertices) + " V");
+  state.SetItemsProcessed(int64_t(state.iterations()) * r.c->topology.num_triangles());
 }
 
 void BM_TriangleGeodesicReference(benchmark::State& state) {
@@ -194,6 +211,21 @@ void BM_PoissonSolve(benchmark::State& state) {
   SetLabels(state, *c);
 }
 
+// The goal's unit: one interpolated frame = per-triangle edges + BuildRhs + Solve (Arg 1: the kernel, as
+// BM_TriangleGeodesicClosedForm).
+void BM_InterpolatedFrame(benchmark::State& state) {
+  const KernelRun r = PrepareKernelRun(state);
+  if (!r.c) return;
+  std::vector<TriangleEdges> edges;
+  PositionsXd rhs, x;
+  for (auto _ : state) {
+    InterpolateTriangleEdges(*r.ctx, View(r.c->a), View(r.c->b), r.al, 0.37, edges, r.kernel);
+    r.ctx->solver.BuildRhs(edges, rhs);
+    r.ctx->solver.Solve(rhs, x);
+    benchmark::DoNotOptimize(x.data());
+  }
+}
+
 void BM_InterpolatePoses(benchmark::State& state) {
   const Case* c = Pick(int(state.range(0)));
   const InterpolationContext* ctx = Context(int(state.range(0)));
@@ -226,6 +258,7 @@ BENCHMARK(BM_TriangleGeodesicClosedForm)->ArgsProduct({{0, 1}, {1, 2, 3}})->Unit
 BENCHMARK(BM_TriangleGeodesicReference)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond)->MinTime(1.0);
 BENCHMARK(BM_PoissonBuildRhs)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond)->MinTime(1.0);
 BENCHMARK(BM_PoissonSolve)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond)->MinTime(1.0);
+BENCHMARK(BM_InterpolatedFrame)->ArgsProduct({{0, 1}, {1, 2, 3}})->Unit(benchmark::kMicrosecond)->MinTime(1.0);
 BENCHMARK(BM_InterpolatePoses)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond)->MinTime(1.0);
 BENCHMARK(BM_LinearInterpolate)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond)->MinTime(1.0);
 BENCHMARK_MAIN();

@@ -84,13 +84,14 @@ void Compute(Block& blk, std::size_t n, const double* ry, double lambda, double 
                                r10 * bx2 + r11 * by2 + r12 * bz2, r20 * bx2 + r21 * by2 + r22 * bz2, min_edge,
                                min_double_area);
     // A = P_b P_a^-1 = [[al, be], [0, ga]]; its 2x2 polar R_phi S_2 (c, s the cosine and sine of phi).
-    const double al = fb.p11 / fa.p11, ga = fb.p22 / fa.p22;
-    const double be = (fb.p12 * fa.p11 - fb.p11 * fa.p12) / (fa.p11 * fa.p22);
+    const double inv11 = 1.0 / fa.p11, inv22 = 1.0 / fa.p22;
+    const double al = fb.p11 * inv11, ga = fb.p22 * inv22;
+    const double be = (fb.p12 - al * fa.p12) * inv22;  // (pb12 pa11 - pb11 pa12) / (pa11 pa22)
     const double hs = Sqrt((al + ga) * (al + ga) + be * be);  // sigma1 + sigma2
     const double ks = Sqrt((al - ga) * (al - ga) + be * be);  // sigma1 - sigma2
     const double invhs = 1.0 / hs;
     const double c = (al + ga) * invhs, s = -be * invhs;
-    // Y = S_2^lambda P_a (see GeodesicEdges), or P_b' = R_phi^T... at lambda 1 simply S_2 P_a.
+    // Y = S_2^lambda P_a (see GeodesicEdges); at lambda 1 simply S_2 P_a.
     double y00, y01, y10, y11;
     bool ok = fa.ok & fb.ok;
     if constexpr (kLambdaOne) {

@@ -1,6 +1,7 @@
 #include "essgraph/poisson.h"
 
 #include <Eigen/Geometry>
+#include <Eigen/OrderingMethods>
 #include <Eigen/SparseCholesky>
 #include <algorithm>
 #include <cassert>
@@ -17,7 +18,9 @@ using ConstraintKey = std::vector<std::pair<std::uint32_t, double>>;  // sorted 
 
 struct PoissonSolver::Factorization {
   ConstraintKey key;
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt;
+  /// Of the matrix with rows and columns in the solver's fill-reducing order (PoissonSolver::ordering_).
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower, Eigen::NaturalOrdering<int>> ldlt;
+  std::vector<int> row_of;  ///< row of vertex v in the factor (a copy of the solver's ordering)
   std::vector<std::uint8_t> constrained;  ///< per component: placed by constraints (not pinned, not centred)
   /// The strictly lower factor L of the LDLT by rows (compressed: row i is entries [row_start[i],
   /// row_start[i + 1]) of col / val), and 1 / D: the solve's forward sweep reads rows, the backward sweep
@@ -45,8 +48,9 @@ struct PoissonSolver::Factorization {
         col[k] = int(j);
         val[k] = v[p];
       }
+    const Eigen::VectorXd d = ldlt.vectorD();  // returned by value: once, not per entry
     inv_d.resize(std::size_t(n));
-    for (Eigen::Index j = 0; j < n; ++j) inv_d[j] = 1.0 / ldlt.vectorD()[j];
+    for (Eigen::Index j = 0; j < n; ++j) inv_d[std::size_t(j)] = 1.0 / d[j];
   }
 };
 
@@ -84,7 +88,13 @@ struct PoissonSolverAccess {
     }
     // Isolated (unreferenced) vertices have no diagonal entry in L: they are single-vertex components.
     // L stores every diagonal (see Create), so nothing to insert here.
-    f->ldlt.compute(a);
+    // Factored in the solver's cached order (the pattern is that of L for every constraint set).
+    f->row_of = s.ordering_;
+    Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> perm(Eigen::Index(s.num_vertices_));
+    std::copy(s.ordering_.begin(), s.ordering_.end(), perm.indices().data());
+    Eigen::SparseMatrix<double> pa;
+    pa = a.twistedBy(perm);
+    f->ldlt.compute(pa);
     if (f->ldlt.info() != Eigen::Success) {
       return InternalError(std::string("Poisson solver: sparse LDLT factorisation failed (") +
                            (f->ldlt.info() == Eigen::NumericalIssue ? "numerical issue, zero pivot" : "invalid input") +
@@ -178,7 +188,7 @@ struct PoissonSolverAccess {
   /// Forward by the rows of L, backward by its columns: both sweeps are dot products.
   static void InterleavedSolve(const PoissonSolver::Factorization& f, const PositionsXd& b, PositionsXd& x) {
     const auto& lm = f.ldlt.matrixL().nestedExpression();  // strictly lower, column-major (unit diagonal implied)
-    const auto& perm = f.ldlt.permutationP().indices();
+    const std::vector<int>& perm = f.row_of;
     const Eigen::Index n = b.rows();
     std::vector<double> y(std::size_t(kStride * n), 0.0);
     for (Eigen::Index i = 0; i < n; ++i) {
@@ -221,6 +231,96 @@ struct PoissonSolverAccess {
     }
   }
 };
+
+namespace {
+
+using Permutation = Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int>;
+
+/// Geometric nested dissection of the reference mesh: split the vertices at the median of the longest
+/// axis of their bounding box, the separator being the vertices of the upper half with a neighbour in
+/// the lower half; order the halves recursively, then the separator. Small parts keep their order.
+void NestedDissection(const Eigen::SparseMatrix<double>& pattern, const FrameView& x, std::vector<int>& verts,
+                      std::vector<int>& side, int& stamp, std::vector<int>& order) {
+  constexpr std::size_t kLeaf = 16;
+  if (verts.size() <= kLeaf) {
+    order.insert(order.end(), verts.begin(), verts.end());
+    return;
+  }
+  Eigen::Vector3f lo = x.row(verts[0]).transpose(), hi = lo;
+  for (int v : verts) {
+    lo = lo.cwiseMin(x.row(v).transpose());
+    hi = hi.cwiseMax(x.row(v).transpose());
+  }
+  Eigen::Index axis = 0;
+  (hi - lo).maxCoeff(&axis);
+  const auto mid = verts.begin() + std::ptrdiff_t(verts.size() / 2);
+  std::nth_element(verts.begin(), mid, verts.end(), [&](int a, int b) { return x(a, axis) < x(b, axis); });
+  const float median = x(*mid, axis);
+  const int lower = ++stamp, upper = ++stamp;
+  for (int v : verts) side[std::size_t(v)] = x(v, axis) < median ? lower : upper;
+  std::vector<int> low, high, separator;
+  for (int v : verts) {
+    if (side[std::size_t(v)] == lower) {
+      low.push_back(v);
+      continue;
+    }
+    bool touches = false;
+    for (Eigen::SparseMatrix<double>::InnerIterator it(pattern, v); it && !touches; ++it)
+      touches = side[std::size_t(it.row())] == lower;
+    (touches ? separator : high).push_back(v);
+  }
+  if (low.empty() || high.empty()) {  // coincident coordinates: nothing to split
+    order.insert(order.end(), verts.begin(), verts.end());
+    return;
+  }
+  for (int v : separator) side[std::size_t(v)] = 0;
+  verts.clear();
+  verts.shrink_to_fit();
+  NestedDissection(pattern, x, low, side, stamp, order);
+  NestedDissection(pattern, x, high, side, stamp, order);
+  order.insert(order.end(), separator.begin(), separator.end());
+}
+
+/// Row of each vertex in the factor: AMD (Eigen's) of L's pattern.
+std::vector<int> AmdOrder(const Eigen::SparseMatrix<double>& laplacian) {
+  Permutation pinv;
+  Eigen::AMDOrdering<int>()(laplacian, pinv);  // pinv: the vertex at each row
+  const Permutation p = pinv.inverse();
+  return std::vector<int>(p.indices().data(), p.indices().data() + p.size());
+}
+
+std::vector<int> NestedDissectionOrder(const Eigen::SparseMatrix<double>& laplacian, const FrameView& x) {
+  const std::size_t n = std::size_t(laplacian.rows());
+  std::vector<int> verts(n, 0), side(n, 0), order, row_of(n, 0);
+  std::iota(verts.begin(), verts.end(), 0);
+  order.reserve(n);
+  int stamp = 0;
+  NestedDissection(laplacian, x, verts, side, stamp, order);
+  for (std::size_t i = 0; i < n; ++i) row_of[std::size_t(order[i])] = int(i);
+  return row_of;
+}
+
+/// Number of entries of the strictly lower factor of L's pattern in the order row_of (the elimination
+/// tree walk of Davis' LDL symbolic analysis, O(that number)).
+std::size_t FactorEntries(const Eigen::SparseMatrix<double>& pattern, const std::vector<int>& row_of) {
+  const std::size_t n = row_of.size();
+  std::vector<int> vertex_at(n, 0), parent(n, -1), flag(n, -1);
+  for (std::size_t v = 0; v < n; ++v) vertex_at[std::size_t(row_of[v])] = int(v);
+  std::size_t count = 0;
+  for (int k = 0; k < int(n); ++k) {
+    flag[std::size_t(k)] = k;
+    for (Eigen::SparseMatrix<double>::InnerIterator it(pattern, vertex_at[std::size_t(k)]); it; ++it) {
+      for (int i = row_of[std::size_t(it.row())]; i < k && flag[std::size_t(i)] != k; i = parent[std::size_t(i)]) {
+        if (parent[std::size_t(i)] == -1) parent[std::size_t(i)] = k;
+        ++count;  // L(k, i) is an entry
+        flag[std::size_t(i)] = k;
+      }
+    }
+  }
+  return count;
+}
+
+}  // namespace
 
 PoissonSolver::PoissonSolver() : cache_(std::make_unique<Cache>()) {}
 PoissonSolver::PoissonSolver(PoissonSolver&&) noexcept = default;
@@ -313,6 +413,13 @@ StatusOr<PoissonSolver> PoissonSolver::Create(const Topology& topology, const Fr
     ++s.component_size_[s.component_[v]];
   }
 
+  // Fill-reducing order, chosen once and kept for every constraint set (same pattern): AMD or geometric
+  // nested dissection of the reference pose, whichever factor has fewer entries (the solve's cost).
+  // (Counted symbolically; on the capped tube of interpolation_bench nested dissection has 25% fewer
+  // entries than AMD, on the crane capture 2.3x more.)
+  s.ordering_ = AmdOrder(s.laplacian_);
+  std::vector<int> nd = NestedDissectionOrder(s.laplacian_, reference);
+  if (FactorEntries(s.laplacian_, nd) < FactorEntries(s.laplacian_, s.ordering_)) s.ordering_ = std::move(nd);
   auto base = PoissonSolverAccess::Factor(s, {});
   if (!base.ok()) return base.status();
   s.base_ = *base;

@@ -141,6 +141,7 @@ class PoissonSolver {
   std::vector<std::uint32_t> component_pin_;  ///< lowest vertex of each component
   std::uint32_t num_components_ = 0;
   Eigen::SparseMatrix<double> laplacian_;
+  std::vector<int> ordering_;  ///< fill-reducing order: row of vertex v in every factorisation
   std::shared_ptr<const Factorization> base_;  ///< unconstrained (all components pinned)
   std::unique_ptr<Cache> cache_;
 };
