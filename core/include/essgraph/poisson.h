@@ -33,11 +33,18 @@
 // factorisation, cached (LRU, kConstraintCacheSize entries); the targets p only enter the right-hand side,
 // so a fixed set of pinned feet with moving targets costs one factorisation.
 //
-// Cost (bench/interpolation_bench.cpp, one core, 10 002 vertices / 20 000 triangles). Create: assembly +
-// one sparse LDLT (Eigen::SimplicialLDLT, AMD ordering), once per dataset: 12 ms on the crane, 46 ms on a
-// long capped tube (more fill). A new constraint set: 9 ms (crane) / 20 ms (tube). Per frame: BuildRhs
-// 0.08 ms + Solve 0.39 ms (crane) / 0.77 ms (tube); Solve sweeps the LDLT factor once forward and once
-// backward for all three coordinates together (3x faster than Eigen's column-by-column solve).
+// Ordering. Create chooses one fill-reducing order, kept for every factorisation (the pattern is the same
+// for every constraint set): Eigen's AMD or a geometric nested dissection of the reference pose, whichever
+// factor has fewer entries (counted symbolically). The crane capture keeps AMD (173k entries; nested
+// dissection 2.3x more); the long capped tube of the benchmark takes nested dissection (25% fewer).
+//
+// Cost (bench/interpolation_bench.cpp, one core, 10 002 vertices / 20 000 triangles, 2026-12-12). Create:
+// assembly + ordering + one sparse LDLT (Eigen::SimplicialLDLT), once per dataset: 16 ms on the crane,
+// 66-80 ms on the tube. A new constraint set: 5.3 ms (crane) / 16 ms (tube). Per frame: BuildRhs
+// 0.08 ms + Solve 0.33 ms (crane) / 0.55 ms (tube); Solve sweeps the LDLT factor once forward (by rows:
+// a copy of L by rows is kept) and once backward (by columns) for all three coordinates together, both
+// as dot products with two partial sums (3x faster than Eigen's column-by-column solve; on the crane
+// 0.44 -> 0.33 ms against the earlier forward scatter and single-chain sums).
 //
 // Threading and ownership. The solver owns copies of everything it needs (the triangles and per-triangle
 // reference data), independent of the Topology and FrameView it was built from. Every const member is
