@@ -30,6 +30,7 @@ struct SynthArgs {
   std::string path_file, poses_file, out, format = "obj";
   double budget_ms = 50;
   bool plant_feet = false;
+  bool no_foot_align = false;
 };
 
 /// The dataset and its graph: from a graph file (loading the dataset it names, refusing a stale
@@ -85,7 +86,10 @@ void RegisterSynthCommands(CLI::App& app) {
   path_opt->excludes(poses_opt);
   cmd->add_option("--out", a->out, "output folder")->required();
   cmd->add_option("--format", a->format, "obj or ply")->check(CLI::IsMember({"obj", "ply"}));
-  cmd->add_flag("--plant-feet", a->plant_feet, "experimental: pin planted feet in transitions (see docs/synthesis.md)");
+  cmd->add_flag("--plant-feet", a->plant_feet,
+                "also pin the foot planted through each blend (no clear further gain, a factorisation per foot; see docs/synthesis.md)");
+  cmd->add_flag("--no-foot-align", a->no_foot_align,
+                "do not align transitions on the planted foot (to measure what it does; see docs/synthesis.md)");
   cmd->add_option("--budget-ms", a->budget_ms,
                   "search budget in milliseconds of the reference machine, as a work budget: the same plan on any "
                   "machine (default 50, as the service's)")
@@ -97,7 +101,7 @@ void RegisterSynthCommands(CLI::App& app) {
     Dataset ds;
     BuiltGraph g;
     if (Status st = LoadInputs(*a, ds, g); !st.ok()) return Fail(st);
-    auto idx = BuildSynthesisIndex(ds, g);
+    auto idx = BuildSynthesisIndex(ds, g, !a->no_foot_align);
     if (!idx.ok()) return Fail(idx.status());
     SearchOptions so = SearchOptionsForBudget(a->budget_ms);
     StatusOr<Plan> plan = InternalError("no plan");
@@ -170,6 +174,7 @@ void RegisterSynthCommands(CLI::App& app) {
                          {"expansions", p.expansions},
                          {"synthesis_ms", synth_ms},
                          {"plant_feet", sopt.plant_feet},
+                         {"foot_aligned_junctions", !a->no_foot_align},
                          {"foot_sliding_cm_per_contact_frame", sliding},
                          {"contact_frames", contact_frames},
                          {"transition_foot_sliding_cm_per_contact_frame", blend_sliding},
@@ -183,8 +188,9 @@ void RegisterSynthCommands(CLI::App& app) {
                 p.timing_error_max_frames, p.optimal ? "optimal" : "best within budget", p.search_ms, synth_ms);
     if (p.path_remaining_m > 0)
       std::printf("the plan ends %.2f m short of the path's end (deviation measured over what it did)\n", p.path_remaining_m);
-    std::printf("foot sliding %.2f cm per contact frame (%u contact frames); in transitions %.2f cm (%u frames); planted feet %s\n",
-                sliding, contact_frames, blend_sliding, blend_contact_frames, sopt.plant_feet ? "pinned" : "not pinned");
+    std::printf("foot sliding %.2f cm per contact frame (%u contact frames); in transitions %.2f cm (%u frames); planted feet %s, junctions %s on them\n",
+                sliding, contact_frames, blend_sliding, blend_contact_frames, sopt.plant_feet ? "pinned" : "not pinned",
+                a->no_foot_align ? "not aligned" : "aligned");
     std::printf("wrote %s/frame_*.%s, report.json, trajectory.svg\n", a->out.c_str(), a->format.c_str());
   });
 }

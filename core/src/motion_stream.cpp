@@ -29,16 +29,7 @@ StatusOr<MotionStream> MotionStream::Create(const Dataset& ds, const BuiltGraph&
   return m;
 }
 
-Status MotionStream::Advance(StreamFrame* out, bool positions) {
-  Status st = AdvanceImpl(out, positions);
-  if (st.ok() && out && positions) {
-    previous_ = out->positions;
-    have_previous_ = true;
-  } else if (st.ok()) {
-    have_previous_ = false;  // skipped: the previous positions are unknown
-  }
-  return st;
-}
+Status MotionStream::Advance(StreamFrame* out, bool positions) { return AdvanceImpl(out, positions); }
 
 Status MotionStream::AdvanceImpl(StreamFrame* out, bool positions) {
   if (done()) return OutOfRangeError("stream: all " + std::to_string(plan_.frames) + " frames produced");
@@ -66,10 +57,13 @@ Status MotionStream::AdvanceImpl(StreamFrame* out, bool positions) {
     ++step_;
     return Status::Ok();
   }
-  if (in_step_ == 0) warp_ = g_->EdgeWarp(static_cast<std::size_t>(s.edge));
+  const FloorMotion target = w_.then(idx_->edge_motion[s.edge]);
+  if (in_step_ == 0) {
+    warp_ = g_->EdgeWarp(static_cast<std::size_t>(s.edge));
+    if (opt_.plant_feet) Anchor(target);
+  }
   const auto L = static_cast<std::uint32_t>(warp_.size());
   const std::uint32_t t = ++in_step_;
-  const FloorMotion target = w_.then(idx_->edge_motion[s.edge]);
   const double lam = BlendWeight(t, L);
   if (out) {
     out->index = index;
@@ -90,17 +84,7 @@ Status MotionStream::AdvanceImpl(StreamFrame* out, bool positions) {
       InterpolationOptions io;
       io.alignment = RigidAlignment{};  // b is already placed; blend in place
       io.centroid = (1 - lam) * ca + lam * cb;
-      std::vector<PositionConstraint> planted;
-      if (opt_.plant_feet && have_previous_) {
-        const auto& ka = idx_->contacts[warp_[t - 1].src];
-        const auto& kb = idx_->contacts[warp_[t - 1].dst];
-        // Planted in both blended frames: stays where it was in the previous output frame.
-        std::vector<std::uint32_t> both;
-        std::set_intersection(ka.begin(), ka.end(), kb.begin(), kb.end(), std::back_inserter(both));
-        for (std::uint32_t v : both)
-          planted.push_back({v, previous_.row(v).transpose().cast<double>(), opt_.plant_weight});
-        io.constraints = planted;
-      }
+      if (opt_.plant_feet) io.constraints = anchors_;
       auto r = InterpolatePosesWithAlignment(*ctx_, FrameView(a.data(), a.rows(), 3), FrameView(b.data(), b.rows(), 3), lam, io);
       if (!r.ok()) return r.status();
       out->positions = std::move(r->positions);
@@ -112,6 +96,26 @@ Status MotionStream::AdvanceImpl(StreamFrame* out, bool positions) {
     ++step_;
   }
   return Status::Ok();
+}
+
+void MotionStream::Anchor(const FloorMotion& target) {
+  // The foot on the floor through the whole blend (the junction was aligned on it: edge_motion), pinned
+  // at the mean of where the two clips put each of its vertices over the blend: one target per vertex
+  // for every blended frame, so nothing is released inside the blend, and the last frame (the target
+  // frame itself) has the foot within the alignment's residual of it.
+  std::vector<std::uint32_t> planted, scratch;
+  PlantedThroughBlend(*idx_, warp_, planted, scratch);
+  anchors_.clear();
+  if (planted.size() < kMinPlantedVertices) return;
+  for (std::uint32_t v : planted) {
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    for (const WarpStep& w : warp_) {
+      const FrameView a = ds_->frame(FrameId(w.src)), b = ds_->frame(FrameId(w.dst));
+      const Eigen::Vector2d pa = w_.apply({a(v, 0), a(v, 2)}), pb = target.apply({b(v, 0), b(v, 2)});
+      sum += Eigen::Vector3d(pa.x() + pb.x(), a(v, 1) + b(v, 1), pa.y() + pb.y());
+    }
+    anchors_.push_back({v, sum / (2.0 * double(warp_.size())), opt_.plant_weight});
+  }
 }
 
 StatusOr<StreamFrame> MotionStream::Next(bool positions) {

@@ -48,7 +48,20 @@ FloorMotion FromAlignment(const RigidAlignment& a) { return FloorMotion::FromYaw
 
 }  // namespace
 
-StatusOr<SynthesisIndex> BuildSynthesisIndex(const Dataset& ds, const BuiltGraph& g) {
+void PlantedThroughBlend(const SynthesisIndex& idx, const std::vector<WarpStep>& warp, std::vector<std::uint32_t>& out,
+                         std::vector<std::uint32_t>& scratch) {
+  out.clear();
+  if (warp.empty()) return;
+  out = idx.contacts[warp[0].src];
+  for (const WarpStep& w : warp)
+    for (std::uint32_t f : {w.src, w.dst}) {
+      scratch.clear();
+      std::set_intersection(out.begin(), out.end(), idx.contacts[f].begin(), idx.contacts[f].end(), std::back_inserter(scratch));
+      out.swap(scratch);
+    }
+}
+
+StatusOr<SynthesisIndex> BuildSynthesisIndex(const Dataset& ds, const BuiltGraph& g, bool align_planted_feet) {
   SynthesisIndex x;
   x.n = ds.num_frames();
   if (g.graph.n != x.n) return FailedPreconditionError("graph has " + std::to_string(g.graph.n) + " nodes, dataset '" +
@@ -105,11 +118,26 @@ StatusOr<SynthesisIndex> BuildSynthesisIndex(const Dataset& ds, const BuiltGraph
     first += clip.num_frames;
   }
   x.edge_motion.resize(g.graph.edges.size());
+  std::vector<std::uint32_t> planted, tmp;
   for (std::size_t k = 0; k < g.graph.edges.size(); ++k) {
     const GraphEdge& e = g.graph.edges[k];
     if (g.details[k].kind == EdgeKind::kTransition) {
       const std::uint32_t j0 = e.v + 1 - g.details[k].l_dst;
       x.edge_motion[k] = FromAlignment(AlignOnFloor(ds.frame(FrameId(e.u)), ds.frame(FrameId(j0))));
+      if (!align_planted_feet) continue;
+      // Foot-aware junction: vertices planted in every blended frame of both clips (a foot on the floor
+      // through the whole blend) are made to coincide by moving the target clip on the floor (the yaw is
+      // kept): the blend then has nothing to slide from, and the foot stays where it was put down.
+      const std::vector<WarpStep> warp = g.EdgeWarp(k);
+      PlantedThroughBlend(x, warp, planted, tmp);
+      if (planted.size() < kMinPlantedVertices) continue;
+      Eigen::Vector2d d = Eigen::Vector2d::Zero();
+      for (const WarpStep& w : warp) {
+        const FrameView a = ds.frame(FrameId(w.src)), b = ds.frame(FrameId(w.dst));
+        for (std::uint32_t v : planted)
+          d += Eigen::Vector2d(a(v, 0), a(v, 2)) - x.edge_motion[k].apply(Eigen::Vector2d(b(v, 0), b(v, 2)));
+      }
+      x.edge_motion[k].t += d / double(warp.size() * planted.size());
     } else {
       x.edge_motion[k] = x.successor_motion[e.u];
     }

@@ -306,6 +306,50 @@ TEST(Synthesis, PosesAreReachedAtTheirTimes) {
 namespace essgraph {
 namespace {
 
+TEST(MotionStreamTest, JunctionsAlignedOnThePlantedFootSlideLessInTransitions) {
+  // The same plans streamed with an index whose junctions are aligned on the foot planted through each
+  // blend (the default) and with one that is not (AlignOnFloor of the whole body only): transition frames
+  // slide less, on both a path and a pose plan. Measured (docs/synthesis.md): 0.88 -> 0.51 cm and 0.58 ->
+  // 0.19 cm per contact frame.
+  const auto& f = BuiltinFixture::Get();
+  auto plain = BuildSynthesisIndex(f.ds, f.g, /*align_planted_feet=*/false);
+  ASSERT_TRUE(plain.ok());
+  std::size_t aligned_edges = 0;
+  for (std::size_t k = 0; k < f.g.graph.edges.size(); ++k)
+    aligned_edges += (f.idx.edge_motion[k].t - plain->edge_motion[k].t).norm() > 1e-9;
+  EXPECT_GT(aligned_edges, f.g.graph.edges.size() / 10) << "most walking transitions have a planted foot";
+  auto ctx = InterpolationContext::Create(f.ds.topology, f.ds.clips[0].frame(0));
+  ASSERT_TRUE(ctx.ok());
+  auto path = ParsePathJson(R"({"points": [[0, 0, 0], [0, 0, 4], [2.5, 0, 8], [2.5, 0, 12]],
+      "behaviours": [{"label": "walk", "from_m": 0, "to_m": 4}, {"label": "run", "from_m": 4, "to_m": 13}]})");  // docs/examples
+  ASSERT_TRUE(path.ok());
+  PoseConstraint pc;
+  pc.tolerance_s = 0.1;
+  pc.poses = {{20, "", 0.0}, {320, "", 2.0}, {80, "", 4.5}};
+  ASSERT_TRUE(ResolvePoses(pc, f.ds).ok());
+  for (int which = 0; which < 2; ++which) {
+    auto plan = which == 0 ? PlanPath(f.ds, f.g, f.idx, *path) : PlanPoses(f.ds, f.g, f.idx, pc);
+    ASSERT_TRUE(plan.ok()) << plan.status().ToString();
+    double sliding[2];
+    for (int aligned = 0; aligned < 2; ++aligned) {
+      auto stream = MotionStream::Create(f.ds, f.g, aligned ? f.idx : *plain, *ctx, *plan);
+      ASSERT_TRUE(stream.ok());
+      std::vector<FramePositions> frames;
+      std::vector<bool> blended;
+      while (!stream->done()) {
+        auto fr = stream->Next();
+        ASSERT_TRUE(fr.ok()) << fr.status().ToString();
+        frames.push_back(std::move(fr->positions));
+        blended.push_back(fr->blended);
+      }
+      std::uint32_t contact_frames = 0;
+      sliding[aligned] = FootSlidingCm(frames, &contact_frames, &blended);
+      EXPECT_GT(contact_frames, 10u);
+    }
+    EXPECT_LT(sliding[1], 0.8 * sliding[0]) << (which ? "poses" : "path") << ": " << sliding[1] << " vs " << sliding[0];
+  }
+}
+
 TEST(MotionStreamTest, FramesMatchThePlanAndSkipIsConsistent) {
   const auto& f = BuiltinFixture::Get();
   auto path = ParsePathJson(R"({"points": [[0,0,0],[0,0,3],[2,0,5]], "behaviours": [{"label": "walk"}]})");

@@ -32,10 +32,12 @@ struct StreamFrame {
 };
 
 struct StreamOptions {
-  /// Beyond the paper, EXPERIMENTAL: in transition frames, vertices planted in both blended frames are
-  /// pinned to where they were in the previous output frame (soft positional constraints, weight
-  /// below, in the same Poisson solve). Measured (docs/synthesis.md) it does not yet reduce sliding
-  /// consistently: the release of a pin makes the foot jump. Off by default.
+  /// Beyond the paper: in transition frames, the foot planted through the whole blend
+  /// (PlantedThroughBlend) is pinned, every blended frame, at the mean of where the two clips put it
+  /// (soft positional constraints, weight below, in the same Poisson solve). The junction is already
+  /// aligned on that foot (SynthesisIndex::edge_motion), which does the work; the pins change sliding in
+  /// transitions by -4 % to +4 % (docs/synthesis.md) at the price of one sparse factorisation per
+  /// distinct foot vertex set (cached). Off by default.
   bool plant_feet = false;
   double plant_weight = 1000.0;
 };
@@ -70,13 +72,13 @@ class MotionStream {
   const InterpolationContext* ctx_;
   Plan plan_;
   StreamOptions opt_;
-  FramePositions previous_;     ///< the last frame produced with positions (for planted feet)
-  bool have_previous_ = false;
   std::uint32_t next_index_ = 0;
   std::size_t step_ = 0;        ///< current step (for frames after the start frame)
   std::uint32_t in_step_ = 0;   ///< frames of the current step already output
   FloorMotion w_;               ///< placement of the current clip
   std::vector<WarpStep> warp_;  ///< warp of the current transition step
+  std::vector<PositionConstraint> anchors_;  ///< plant_feet: the pinned foot of the current transition
+  void Anchor(const FloorMotion& target);
 };
 
 /// Blended frame t (1..L) of transition edge `edge`, in the TARGET clip's own coordinates: it does not

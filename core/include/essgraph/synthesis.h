@@ -40,6 +40,9 @@ struct FloorMotion {
 /// point (metres) and moves less than this horizontally (metres per second).
 inline constexpr double kContactHeight = 0.03;
 inline constexpr double kContactSpeed = 0.3;
+/// A transition aligns the target clip on a foot planted through its whole blend (in every blended frame
+/// of both clips) when at least this many vertices are: BuildSynthesisIndex's edge_motion.
+inline constexpr std::size_t kMinPlantedVertices = 8;
 
 struct SynthesisIndex {
   std::uint32_t n = 0;
@@ -65,7 +68,16 @@ struct SynthesisIndex {
   int label_index(const std::string& l) const;  ///< -1 if unknown
 };
 
-StatusOr<SynthesisIndex> BuildSynthesisIndex(const Dataset& ds, const BuiltGraph& g);
+/// align_planted_feet: a transition's junction alignment (edge_motion: AlignOnFloor of the first target
+/// frame onto the source frame) is then moved on the floor so that the foot planted through the whole
+/// blend (PlantedThroughBlend, at least kMinPlantedVertices vertices) is where both clips put it: the
+/// blend has nothing to slide from. Off only to measure what it does (essgraph synth --no-foot-align).
+StatusOr<SynthesisIndex> BuildSynthesisIndex(const Dataset& ds, const BuiltGraph& g, bool align_planted_feet = true);
+
+/// The vertices planted (SynthesisIndex::contacts) in every frame a transition blends, source and target
+/// alike: a foot on the floor through the whole blend. Sorted. `scratch` is reused storage.
+void PlantedThroughBlend(const SynthesisIndex& idx, const std::vector<WarpStep>& warp, std::vector<std::uint32_t>& out,
+                         std::vector<std::uint32_t>& scratch);
 
 enum class StepKind : std::uint8_t { kOriginal = 1, kTransition = 2 };
 
