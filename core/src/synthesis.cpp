@@ -507,7 +507,7 @@ struct PathSearch {
       truncated = true;
     }
     for (Child& c : children) {
-      if (c.key >= best) continue;  // pruned (ordered by the look-ahead, so later children may not be)
+      if (opt.prune && c.key >= best) continue;  // pruned (ordered by the look-ahead, so later children may not be)
       const std::size_t mark = current.size();
       current.insert(current.end(), c.steps.begin(), c.steps.end());
       expand(c.s, horizon);

@@ -173,6 +173,41 @@ TEST(Synthesis, BudgetTooSmallForAnySearchStillCompletesThePath) {
   EXPECT_LT(plan->path_error_mean_m, 1.0);
 }
 
+TEST(Synthesis, BranchAndBoundFindsTheOptimumThatFullEnumerationFinds) {
+  // One horizon covering the whole path, every child kept (max_children 0), no budget: the search is
+  // exhaustive, and with pruning off it enumerates every leaf, so its plan is the optimum of the
+  // objective by construction. With pruning (the admissible lower bound) it must find the same plan,
+  // and say it is optimal; on several short paths in different directions and behaviours.
+  const auto& f = BuiltinFixture::Get();
+  const char* paths[] = {
+      R"({"points": [[0,0,0],[0,0,1.2]], "behaviours": [{"label": "walk", "from_m": 0, "to_m": 1.3}]})",
+      R"({"points": [[0,0,0],[0.6,0,0.6],[0.6,0,1.3]], "behaviours": [{"label": "walk", "from_m": 0, "to_m": 2}]})",
+      R"({"points": [[0,0,0],[1.5,0,0]], "behaviours": [{"label": "walk", "from_m": 0, "to_m": 0.5}, {"label": "run", "from_m": 0.5, "to_m": 2}]})",
+  };
+  for (const char* text : paths) {
+    auto path = ParsePathJson(text);
+    ASSERT_TRUE(path.ok()) << path.status().ToString();
+    SearchOptions so;
+    so.budget_ms = 1e7;
+    so.horizon_frames = 45;
+    so.commit_frames = 45;
+    so.max_children = 0;
+    auto pruned = PlanPath(f.ds, f.g, f.idx, *path, so);
+    so.prune = false;
+    auto all = PlanPath(f.ds, f.g, f.idx, *path, so);
+    ASSERT_TRUE(pruned.ok() && all.ok()) << text;
+    EXPECT_TRUE(pruned->optimal) << text;
+    EXPECT_LT(pruned->expansions, all->expansions) << "the bound prunes: " << text;
+    ASSERT_EQ(pruned->steps.size(), all->steps.size()) << text;
+    for (std::size_t k = 0; k < all->steps.size(); ++k) {
+      EXPECT_EQ(pruned->steps[k].edge, all->steps[k].edge) << text << " step " << k;
+      EXPECT_EQ(pruned->steps[k].to, all->steps[k].to) << text << " step " << k;
+    }
+    EXPECT_DOUBLE_EQ(pruned->cost, all->cost) << text;
+    EXPECT_DOUBLE_EQ(pruned->path_error_mean_m, all->path_error_mean_m) << text;
+  }
+}
+
 TEST(Synthesis, WorkBudgetGivesTheSamePlanEveryTime) {
   // The budget is counted in frames scored, not wall-clock time: however busy the machine, the same
   // request gives the same plan (the service's plan cache and essgraph synth rely on it).

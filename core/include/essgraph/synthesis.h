@@ -148,6 +148,9 @@ struct SearchOptions {
   double w_label = 1.0;           ///< per frame of the wrong behaviour
   double w_speed = 0.3;           ///< per frame, per m/s off the target speed
   const std::atomic<bool>* cancel = nullptr;
+  /// Path search: prune children whose cost + lower bound cannot beat the best leaf (the branch and
+  /// bound). false enumerates every leaf: for tests that check pruning never removes the optimum.
+  bool prune = true;
 };
 
 /// Frames scored per millisecond of the path search on the reference machine (2 vCPU EPYC, one
