@@ -385,6 +385,52 @@ TEST(MotionStreamTest, JunctionsAlignedOnThePlantedFootSlideLessInTransitions) {
   }
 }
 
+TEST(MotionStreamTest, RootIsContinuousAcrossJunctionsAndFramesAreWellFormed) {
+  // On path and pose plans: no NaN, every frame the dataset's vertex count, and the root (centroid on
+  // the floor) never moves in one frame more than 1.25x the character's fastest original frame: a
+  // junction does not jump. (Measured: 0.121, 0.121 and 0.128 m against 0.120 m: a blend out of the run
+  // can be a little faster than the run; a misplaced junction would be decimetres.)
+  const auto& f = BuiltinFixture::Get();
+  auto ctx = InterpolationContext::Create(f.ds.topology, f.ds.clips[0].frame(0));
+  ASSERT_TRUE(ctx.ok());
+  std::vector<Plan> plans;
+  for (const char* text : {R"({"points": [[0,0,0],[0,0,4],[2.5,0,8],[2.5,0,12]],
+                               "behaviours": [{"label": "walk", "from_m": 0, "to_m": 4}, {"label": "run", "from_m": 4, "to_m": 13}]})",
+                           R"({"points": [[0,0,0],[0,0,3],[2,0,5],[2,0,8],[0,0,10],[0,0,13]], "behaviours": [{"label": "walk"}]})"}) {
+    auto path = ParsePathJson(text);
+    ASSERT_TRUE(path.ok());
+    auto plan = PlanPath(f.ds, f.g, f.idx, *path);
+    ASSERT_TRUE(plan.ok());
+    plans.push_back(std::move(*plan));
+  }
+  PoseConstraint pc;
+  pc.tolerance_s = 0.1;
+  pc.poses = {{20, "", 0.0}, {320, "", 2.0}, {80, "", 4.5}, {150, "", 6.0}};
+  ASSERT_TRUE(ResolvePoses(pc, f.ds).ok());
+  auto poses = PlanPoses(f.ds, f.g, f.idx, pc);
+  ASSERT_TRUE(poses.ok()) << poses.status().ToString();
+  plans.push_back(std::move(*poses));
+  for (const Plan& plan : plans) {
+    auto stream = MotionStream::Create(f.ds, f.g, f.idx, *ctx, plan);
+    ASSERT_TRUE(stream.ok());
+    Eigen::Vector2d previous = Eigen::Vector2d::Zero();
+    double worst = 0;
+    std::uint32_t transitions = 0;
+    while (!stream->done()) {
+      auto fr = stream->Next();
+      ASSERT_TRUE(fr.ok()) << fr.status().ToString();
+      ASSERT_EQ(fr->positions.rows(), Eigen::Index(f.ds.topology.num_vertices));
+      ASSERT_TRUE(fr->positions.allFinite()) << "frame " << fr->index;
+      transitions += fr->blended && fr->step == 1;
+      const Eigen::Vector3d c = fr->positions.cast<double>().colwise().mean();
+      if (fr->index > 0) worst = std::max(worst, (Eigen::Vector2d(c.x(), c.z()) - previous).norm());
+      previous = {c.x(), c.z()};
+    }
+    EXPECT_GT(transitions, 0u);
+    EXPECT_LT(worst, 1.25 * f.idx.max_speed) << "largest root step " << worst << " m, fastest original " << f.idx.max_speed;
+  }
+}
+
 TEST(MotionStreamTest, FramesMatchThePlanAndSkipIsConsistent) {
   const auto& f = BuiltinFixture::Get();
   auto path = ParsePathJson(R"({"points": [[0,0,0],[0,0,3],[2,0,5]], "behaviours": [{"label": "walk"}]})");
