@@ -158,12 +158,21 @@ RigidAlignment RigidAlignment::inverse() const {
   return r;
 }
 
+FloorMean WeightedFloorMean(const FrameView& f, std::span<const double> weights) {
+  FloorMean m;
+  WeightedMeanXZ(f, weights, m.x, m.z, m.weight);
+  return m;
+}
+
 RigidAlignment AlignOnFloor(const FrameView& a, const FrameView& b, std::span<const double> weights) {
+  return AlignOnFloor(a, b, WeightedFloorMean(a, weights), WeightedFloorMean(b, weights), weights);
+}
+
+RigidAlignment AlignOnFloor(const FrameView& a, const FrameView& b, const FloorMean& ma, const FloorMean& mb,
+                            std::span<const double> weights) {
   assert(a.rows() == b.rows());
   assert(weights.empty() || weights.size() == std::size_t(a.rows()));
-  double amx, amz, bmx, bmz, wa, wb;
-  WeightedMeanXZ(a, weights, amx, amz, wa);
-  WeightedMeanXZ(b, weights, bmx, bmz, wb);
+  const double amx = ma.x, amz = ma.z, bmx = mb.x, bmz = mb.z, wa = ma.weight;
   double c = 0, s = 0;
   if (wa > 0) {
     for (Eigen::Index i = 0; i < a.rows(); ++i) {

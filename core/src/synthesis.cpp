@@ -118,12 +118,14 @@ StatusOr<SynthesisIndex> BuildSynthesisIndex(const Dataset& ds, const BuiltGraph
     first += clip.num_frames;
   }
   x.edge_motion.resize(g.graph.edges.size());
+  std::vector<FloorMean> means(x.n);  // once per frame, not per edge (half of the alignments' work)
+  for (std::uint32_t f = 0; f < x.n; ++f) means[f] = WeightedFloorMean(ds.frame(FrameId(f)));
   std::vector<std::uint32_t> planted, tmp;
   for (std::size_t k = 0; k < g.graph.edges.size(); ++k) {
     const GraphEdge& e = g.graph.edges[k];
     if (g.details[k].kind == EdgeKind::kTransition) {
       const std::uint32_t j0 = e.v + 1 - g.details[k].l_dst;
-      x.edge_motion[k] = FromAlignment(AlignOnFloor(ds.frame(FrameId(e.u)), ds.frame(FrameId(j0))));
+      x.edge_motion[k] = FromAlignment(AlignOnFloor(ds.frame(FrameId(e.u)), ds.frame(FrameId(j0)), means[e.u], means[j0]));
       if (!align_planted_feet) continue;
       // Foot-aware junction: vertices planted in every blended frame of both clips (a foot on the floor
       // through the whole blend) are made to coincide by moving the target clip on the floor (the yaw is

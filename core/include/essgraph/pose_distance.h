@@ -128,6 +128,15 @@ struct RigidAlignment {
 /// Closed-form weighted 2D Procrustes taking b onto a (see the conventions). `weights`: #V or empty.
 /// \pre a.rows() == b.rows().
 RigidAlignment AlignOnFloor(const FrameView& a, const FrameView& b, std::span<const double> weights = {});
+/// A frame's weighted mean on the floor (x, z) and its weight sum, as AlignOnFloor computes it.
+struct FloorMean {
+  double x = 0, z = 0, weight = 0;
+};
+FloorMean WeightedFloorMean(const FrameView& f, std::span<const double> weights = {});
+/// The same alignment with both means given (computed once per frame by WeightedFloorMean with the same
+/// weights): bit-identical to the overload above, half the work when frames are aligned many times.
+RigidAlignment AlignOnFloor(const FrameView& a, const FrameView& b, const FloorMean& ma, const FloorMean& mb,
+                            std::span<const double> weights = {});
 /// The same from precomputed features (O(#V), no allocation). Both must use the same weights.
 template <class Scalar>
 RigidAlignment AlignOnFloor(const BasicPoseFeatures<Scalar>& a, const BasicPoseFeatures<Scalar>& b);
