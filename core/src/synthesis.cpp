@@ -707,6 +707,7 @@ StatusOr<Plan> PlanPoses(const Dataset& ds, const BuiltGraph& g, const Synthesis
   Plan plan;
   plan.optimal = true;
   std::uint32_t current = kNoNode;  // kNoNode: free start
+  std::uint64_t expanded = 0;
   long long now = 0;                // frames output so far, minus one (frame index of `current`)
   constexpr float kInf = std::numeric_limits<float>::infinity();
   for (std::size_t target_i = 0; target_i < poses.poses.size(); ++target_i) {
@@ -767,6 +768,7 @@ StatusOr<Plan> PlanPoses(const Dataset& ds, const BuiltGraph& g, const Synthesis
           }
           const double lb = g.graph.dist(v, target) / idx.distance_scale;
           if (!(c + lb < best)) continue;
+          ++expanded;
           auto relax = [&](std::uint32_t w, long long dt, double add, std::int64_t edge) {
             const long long t2 = t + dt;
             if (t2 > T) return;
@@ -812,7 +814,7 @@ StatusOr<Plan> PlanPoses(const Dataset& ds, const BuiltGraph& g, const Synthesis
     current = target;
     now += best_t;
   }
-  plan.expansions = 0;
+  plan.expansions = expanded;  // (frame, time) states expanded by the dynamic programme
   plan.start_motion = FloorMotion{};
   SummarisePlan(ds, g, plan);
   plan.timing_error_max_frames = 0;
