@@ -11,7 +11,9 @@
 //                        (Arg 2 = 0) or writing OBJ files (1: in the build tree, 2: in /dev/shm).
 // Plan figures are counters (means over the iterations or paths): search_ms, cost, path_err_mean_m,
 // path_err_max_m, path_remaining_m, label_mismatch (frames), frames, optimal (fraction of plans), expansions,
-// work (frames scored: the unit of the work budget).
+// work (frames scored: the unit of the work budget), transitions (per plan), orig_run (original frames
+// between transitions, mean), lost (fraction of plans more than 1 m off on average or not reaching the
+// path's end), err_mean_worst (the largest path_err_mean_m of one plan).
 //
 // Data. builtin: the graph of the ctest fixture build_builtin_graph (testdata/builtin_default.esg).
 // crane: the frames of the fixture extract_shared_data; its graph (10-30 s) is built here on first use
@@ -251,9 +253,13 @@ const PathConstraint& Bandai10s() {
 struct PlanStats {
   int n = 0;
   double search_ms = 0, search_ms_max = 0, cost = 0, err_mean = 0, err_max = 0, mismatch = 0, frames = 0, optimal = 0,
-         expansions = 0, work = 0, remaining = 0;
+         expansions = 0, work = 0, remaining = 0, transitions = 0, original = 0, lost = 0, err_mean_worst = 0;
   void Add(const Plan& p) {
     ++n;
+    for (const PlanStep& st : p.steps) (st.kind == StepKind::kTransition ? transitions : original) += 1;
+    // Lost: more than 1 m off on average, or not reaching the path's end.
+    lost += p.path_error_mean_m > 1.0 || p.path_remaining_m > 0.5 ? 1 : 0;
+    err_mean_worst = std::max(err_mean_worst, p.path_error_mean_m);
     search_ms += p.search_ms;
     search_ms_max = std::max(search_ms_max, p.search_ms);
     cost += p.cost;
@@ -280,6 +286,10 @@ struct PlanStats {
     c["expansions"] = expansions / n;
     c["work"] = work / n;
     c["path_remaining_m"] = remaining / n;
+    c["transitions"] = transitions / n;
+    c["orig_run"] = original / (transitions + n);  // mean original frames between transitions
+    c["lost"] = lost / n;
+    c["err_mean_worst"] = err_mean_worst;
   }
 };
 
@@ -470,7 +480,7 @@ BENCHMARK(BM_PlanBudgetSweep)
     ->UseRealTime();
 BENCHMARK(BM_PlanBandaiSweep)
     ->ArgName("budget_ms")
-    ->Arg(50)->Arg(250)->Arg(1000)
+    ->Arg(10)->Arg(25)->Arg(50)->Arg(100)->Arg(250)->Arg(1000)->Arg(2000)
     ->Iterations(1)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
