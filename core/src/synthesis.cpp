@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <set>
 
 #include "essgraph/pose_distance.h"
@@ -255,6 +256,10 @@ struct PathState {
 };
 
 constexpr double kDeadEndPenalty = 1e4;
+/// Off the path by more than this, the heading term points at the path ahead (SearchOptions::pursuit_m).
+constexpr double kPursuitOffset = 0.1;
+/// Root speed (m/s) from which a clip counts as moving (its standing start and end are not entered).
+constexpr double kMovingSpeed = 0.2;
 
 /// The path on the floor with cumulative arc lengths, for projections near a known progress.
 struct FloorPath {
@@ -270,7 +275,7 @@ struct FloorPath {
   }
   double length() const { return cum.empty() ? 0 : cum.back(); }
   /// Closest point to q among path points with arc length in [lo, hi]: returns its arc length.
-  double project(const Eigen::Vector2d& q, double lo, double hi, double* dist) const {
+  double project(const Eigen::Vector2d& q, double lo, double hi, double* dist, std::size_t* seg = nullptr) const {
     std::size_t i = std::upper_bound(cum.begin(), cum.end(), lo) - cum.begin();
     // The segment holding lo; at or past the end, the last segment (a window beyond the path's end
     // used to find no segment at all and report an infinite distance).
@@ -278,6 +283,7 @@ struct FloorPath {
     lo = std::min(lo, length());
     hi = std::max(hi, lo);
     double best = std::numeric_limits<double>::infinity(), best_s = lo;
+    if (seg) *seg = i;
     for (; i + 1 < p.size() && cum[i] <= hi; ++i) {
       const Eigen::Vector2d ab = p[i + 1] - p[i];
       const double len = cum[i + 1] - cum[i];
@@ -288,15 +294,26 @@ struct FloorPath {
         t = (s - cum[i]) / len;
       }
       const double d = (p[i] + t * ab - q).norm();
-      if (d < best) best = d, best_s = s;
+      if (d < best) {
+        best = d, best_s = s;
+        if (seg) *seg = i;
+      }
     }
     if (dist) *dist = best;
     return best_s;
   }
-  Eigen::Vector2d tangent(double s) const {
-    std::size_t i = std::upper_bound(cum.begin(), cum.end(), s) - cum.begin();
-    i = std::clamp<std::size_t>(i, 1, p.size() - 1);
-    return (p[i] - p[i - 1]).normalized();
+  /// The direction a root at q, at progress s on segment `seg` (from project), should head: towards
+  /// the path point `ahead` metres further on (pursuit), or along the path when that point is near.
+  Eigen::Vector2d heading(const Eigen::Vector2d& q, double s, std::size_t seg, double ahead) const {
+    if (p.size() < 2) return Eigen::Vector2d(0, 1);
+    const Eigen::Vector2d along = (p[seg + 1] - p[seg]) / (cum[seg + 1] - cum[seg]);
+    if (ahead <= 0) return along;
+    const double target = std::min(s + ahead, length());
+    std::size_t j = seg;
+    while (j + 2 < p.size() && cum[j + 1] < target) ++j;
+    const Eigen::Vector2d to = p[j] + (p[j + 1] - p[j]) * ((target - cum[j]) / (cum[j + 1] - cum[j])) - q;
+    const double d = to.norm();
+    return d > 0.5 * ahead ? Eigen::Vector2d(to / d) : along;
   }
 };
 
@@ -319,6 +336,7 @@ struct PathSearch {
   /// Per frame: no transition leaves it or any later frame of its (acyclic) clip: a plan that gets
   /// here ends at the clip's end.
   std::vector<std::uint8_t> trapped;
+  std::vector<std::uint8_t> standing;  ///< per frame: a moving clip's standing start or end: no transition into it
 
   // Budget of the current horizon.
   Clock::time_point deadline;
@@ -337,6 +355,26 @@ struct PathSearch {
   double best = std::numeric_limits<double>::infinity();
   std::vector<PlanStep> best_steps;
   std::vector<PlanStep> current;
+
+  /// schedule[i]: frames a plan at the behaviours' natural speed takes from the path's end back to
+  /// arc length i x kScheduleStep (the schedule's speed, as frame_cost's).
+  static constexpr double kScheduleStep = 0.25;
+  std::vector<double> schedule_to_end;
+  void make_schedule() {
+    const auto steps = static_cast<std::size_t>(std::ceil(length / kScheduleStep));
+    schedule_to_end.assign(steps + 1, 0.0);
+    for (std::size_t i = steps; i-- > 0;) {
+      const double a = double(i) * kScheduleStep;
+      const int want = required_label(a);
+      const double v = path.speed_mps > 0 ? path.speed_mps / idx.fps : want >= 0 ? idx.label_speed[want] : idx.max_speed * 0.5;
+      schedule_to_end[i] = schedule_to_end[i + 1] + std::min(kScheduleStep, length - a) / std::max(v, 1e-4);
+    }
+  }
+  /// Frames the rest of the path takes on that schedule from progress sigma.
+  double frames_to_end(double sigma) const {
+    const auto i = static_cast<std::size_t>(std::clamp(sigma, 0.0, length) / kScheduleStep);
+    return schedule_to_end[std::min(i, schedule_to_end.size() - 1)];
+  }
 
   int required_label(double sigma) const {
     for (std::size_t i = 0; i < path.behaviours.size(); ++i)
@@ -361,12 +399,12 @@ struct PathSearch {
     // recover: a plan that had zig-zagged was measured against a point ahead of it that ran away as
     // fast as it walked.)
     double e = 0;
-    s.sigma = floor.project(q, s.sigma, s.sigma + len, &e);
-    const double at = std::min(s.sigma, length);
+    std::size_t seg = 0;
+    s.sigma = floor.project(q, s.sigma, s.sigma + len, &e, &seg);
     const int want = required_label(s.schedule);
     s.schedule += wf * (path.speed_mps > 0 ? path.speed_mps / idx.fps : want >= 0 ? idx.label_speed[want] : idx.max_speed * 0.5);
     s.cost += wf * (opt.w_path * e + opt.w_time + opt.w_lag * std::max(0.0, std::min(s.schedule, length) - s.sigma));
-    if (len > 1e-4) s.cost += wf * opt.w_heading * (1 - step.dot(floor.tangent(at)) / len);
+    if (len > 1e-4) s.cost += wf * opt.w_heading * (1 - step.dot(floor.heading(q, s.sigma, seg, e > kPursuitOffset ? opt.pursuit_m : 0.0)) / len);
     const int l = required_label(s.sigma);
     if (l >= 0 && !idx.clip_has_label[l][clip]) s.cost += wf * opt.w_label;
     if (path.speed_mps > 0) s.cost += wf * opt.w_speed * std::abs(len / wf * idx.fps - path.speed_mps);
@@ -411,7 +449,7 @@ struct PathSearch {
       const Eigen::Vector2d q = (1 - lam) * s.w.apply(idx.root[warp[t - 1].src]) + lam * target.apply(idx.root[warp[t - 1].dst]);
       frame_cost(s, q, idx.clip_of[lam < 0.5 ? warp[t - 1].src : warp[t - 1].dst]);
     }
-    s.cost += g.graph.edges[k].cost / idx.distance_scale;
+    s.cost += g.graph.edges[k].cost / idx.distance_scale + opt.w_transition;
     steps.push_back({StepKind::kTransition, s.node, g.graph.edges[k].v, static_cast<long long>(k), L});
     s.node = g.graph.edges[k].v;
     s.w = target;
@@ -444,23 +482,27 @@ struct PathSearch {
     return probe.cost + lower_bound(probe);
   }
 
-  void expand(const PathState& s, std::uint32_t horizon) {
+  /// A decision of the current horizon's search tree, kept across its discrepancy passes so that each
+  /// decision is scored once: its best children in order, and the subtree of each child once visited.
+  struct Node {
+    bool expanded = false;
+    std::vector<Child> children;
+    std::vector<std::unique_ptr<Node>> sub;
+  };
+  bool lds_limited = false;  ///< this pass left out a child that was not pruned (for its discrepancy limit)
+
+  /// Limited discrepancy search over the horizon: a pass with limit k visits the descents that leave
+  /// the best-ordered child at up to k decisions, the discrepancies nearest the root first, so that
+  /// a horizon's budget goes to the alternatives of its first decisions (the ones committed), not, as
+  /// depth-first, to its last ones. Nodes are kept across passes (`node`): a pass scores only what the
+  /// previous ones had not reached.
+  void expand(const PathState& s, std::uint32_t horizon, int k, Node& node) {
     if (out_of_budget) return;
     // Out of budget only once a leaf exists: past it the search still completes its first (greedy,
     // best-first) descent, so every horizon commits something.
-    if ((++expansions >= expansion_limit || work >= work_limit) && !best_steps.empty()) {
+    if ((expansions >= expansion_limit || work >= work_limit) && !best_steps.empty()) {
       out_of_budget = true;
       return;
-    }
-    if (expansions % 128 == 0) {
-      if (opt.cancel && opt.cancel->load(std::memory_order_relaxed)) {
-        cancelled = out_of_budget = true;
-        return;
-      }
-      if (!best_steps.empty() && Clock::now() > deadline) {
-        out_of_budget = true;
-        return;
-      }
     }
     if (s.finished || s.frames >= horizon) {
       // (The look-ahead as a terminal cost here was tried: worse on both characters.) A leaf that can
@@ -475,18 +517,22 @@ struct PathSearch {
       if (Clock::now() > deadline) out_of_budget = true;
       return;
     }
-    std::vector<Child> children;
-    {
-      Child c{s, {}, 0};
-      if (play(c.s, opt.run_frames, c.steps)) children.push_back(std::move(c));
+    if (!node.expanded) {
+      node.expanded = true;
+      if (++expansions % 128 == 0) {
+        if (opt.cancel && opt.cancel->load(std::memory_order_relaxed)) {
+          cancelled = out_of_budget = true;
+          return;
+        }
+        if (!best_steps.empty() && Clock::now() > deadline) {
+          out_of_budget = true;
+          return;
+        }
+      }
+      node.children = children_of(s);
+      node.sub.resize(node.children.size());
     }
-    for (std::uint32_t k = g.graph.out_begin[s.node]; k < g.graph.out_begin[s.node + 1]; ++k) {
-      if (g.details[k].kind != EdgeKind::kTransition) continue;
-      Child c{s, {}, 0};
-      transition(c.s, k, c.steps);
-      play(c.s, opt.run_frames / 2, c.steps);
-      children.push_back(std::move(c));
-    }
+    std::vector<Child>& children = node.children;
     if (children.empty()) {
       // A dead end (an acyclic clip's last frames without transitions): a candidate only if nothing
       // better exists, heavily penalised so the search prefers any way that keeps going.
@@ -496,6 +542,38 @@ struct PathSearch {
         best_steps = current;
       }
       return;
+    }
+    auto descend = [&](std::size_t i, int kk) {
+      const Child& c = children[i];
+      if (opt.prune && c.key >= best) return;  // pruned (ordered by the look-ahead, so later children may not be)
+      if (!node.sub[i]) node.sub[i] = std::make_unique<Node>();
+      const std::size_t mark = current.size();
+      current.insert(current.end(), c.steps.begin(), c.steps.end());
+      expand(c.s, horizon, kk, *node.sub[i]);
+      current.resize(mark);
+    };
+    if (k == 0) {
+      for (std::size_t i = 1; i < children.size() && !lds_limited; ++i) lds_limited = !opt.prune || children[i].key < best;
+      descend(0, 0);
+      return;
+    }
+    for (std::size_t i = 1; i < children.size() && !out_of_budget; ++i) descend(i, k - 1);
+    if (!out_of_budget) descend(0, k);
+  }
+
+  /// The children of decision s, best first by the look-ahead, at most max_children of them.
+  std::vector<Child> children_of(const PathState& s) {
+    std::vector<Child> children;
+    {
+      Child c{s, {}, 0};
+      if (play(c.s, opt.run_frames, c.steps)) children.push_back(std::move(c));
+    }
+    for (std::uint32_t k = g.graph.out_begin[s.node]; k < g.graph.out_begin[s.node + 1]; ++k) {
+      if (g.details[k].kind != EdgeKind::kTransition || standing[g.graph.edges[k].v]) continue;
+      Child c{s, {}, 0};
+      transition(c.s, k, c.steps);
+      play(c.s, opt.run_frames / 2, c.steps);
+      children.push_back(std::move(c));
     }
     std::uint32_t longest = 0;
     for (const Child& c : children) longest = std::max(longest, c.s.frames - s.frames);
@@ -508,14 +586,7 @@ struct PathSearch {
       children.resize(opt.max_children);  // the search is no longer exhaustive
       truncated = true;
     }
-    for (Child& c : children) {
-      if (opt.prune && c.key >= best) continue;  // pruned (ordered by the look-ahead, so later children may not be)
-      const std::size_t mark = current.size();
-      current.insert(current.end(), c.steps.begin(), c.steps.end());
-      expand(c.s, horizon);
-      current.resize(mark);
-      if (out_of_budget) return;
-    }
+    return children;
   }
 };
 
@@ -539,6 +610,21 @@ StatusOr<Plan> PlanPath(const Dataset& ds, const BuiltGraph& g, const SynthesisI
         exits = g.details[k].kind == EdgeKind::kTransition;
       const std::uint32_t next = idx.successor[f];
       ps.trapped[f] = !exits && (next == kNoNode || (next > f && ps.trapped[next]));
+    }
+    // Standing starts and ends of moving clips (mean root speed at least kMovingSpeed): the frames
+    // before the root first reaches half the clip's mean speed, and after it last does. A plan that
+    // transitions into them loses speed, and when it is off the path, standing still is what a greedy
+    // descent prefers to walking the wrong way: on the Bandai graph plans looped in walk01's standing
+    // start for the rest of the path (16 -> 21 -> 25 -> 30 -> ... at 25 ms).
+    ps.standing.assign(idx.n, 0);
+    for (std::uint32_t c = 0, first = 0; c < ds.clips.size(); first += ds.clips[c].num_frames, ++c) {
+      const std::uint32_t nf = ds.clips[c].num_frames;
+      double mean = 0;
+      for (std::uint32_t f = 0; f < nf; ++f) mean += idx.velocity[first + f].norm() / nf;
+      if (ds.clips[c].cyclic || mean * idx.fps < kMovingSpeed) continue;
+      auto fast = [&](std::uint32_t f) { return idx.velocity[first + f].norm() >= 0.5 * mean; };
+      for (std::uint32_t f = 0; f < nf && !fast(f); ++f) ps.standing[first + f] = 1;
+      for (std::uint32_t f = nf; f-- > 0 && !fast(f);) ps.standing[first + f] = 1;
     }
     ps.ahead.resize(std::size_t(idx.n) * kAheadSteps);
     for (std::uint32_t f = 0; f < idx.n; ++f) {
@@ -564,18 +650,6 @@ StatusOr<Plan> PlanPath(const Dataset& ds, const BuiltGraph& g, const SynthesisI
   bool have_start = false;
   double best_start = std::numeric_limits<double>::infinity();
   PathState committed;
-  // A horizon's share of the budget: the fraction of the path one commit covers at 60 % of the top
-  // speed (at least 5 ms / 1/16 of the expansions).
-  const double share = std::min(1.0, (opt.commit_frames * std::max(idx.max_speed, 1e-3) * 0.6) / std::max(ps.length, 1e-3));
-  const double horizon_budget_ms = std::clamp(opt.budget_ms * share, 5.0, opt.budget_ms);
-  // The same share of a work budget (expansions, or frames scored), at least 1/16 of it.
-  const auto horizon_share = [share](std::uint64_t total) {
-    return total == 0 ? std::uint64_t(0)
-                      : std::clamp<std::uint64_t>(static_cast<std::uint64_t>(double(total) * share),
-                                                  std::max<std::uint64_t>(1, total / 16), total);
-  };
-  const std::uint64_t horizon_expansions = horizon_share(opt.max_expansions);
-  const std::uint64_t horizon_work = horizon_share(opt.max_work);
   for (std::uint32_t f = 0; f < idx.n; f += 2) {
     if (first_label >= 0 && !idx.clip_has_label[first_label][idx.clip_of[f]]) continue;
     if (idx.successor[f] == kNoNode && g.graph.out_begin[f] == g.graph.out_begin[f + 1]) continue;
@@ -604,6 +678,8 @@ StatusOr<Plan> PlanPath(const Dataset& ds, const BuiltGraph& g, const SynthesisI
   if (!have_start) return FailedPreconditionError("no frame of the dataset can start the path (behaviour '" +
                                                   (first_label >= 0 ? idx.labels[first_label] : std::string("any")) + "')");
   const std::uint64_t start_work = ps.work;  // the choice of a start is not part of the budget
+  const std::uint64_t start_expansions = ps.expansions;
+  ps.make_schedule();
   plan.start = committed.node;
   plan.start_motion = committed.w;
   const auto search_deadline = t0 + std::chrono::microseconds(static_cast<long long>(opt.budget_ms * 1000));
@@ -622,24 +698,35 @@ StatusOr<Plan> PlanPath(const Dataset& ds, const BuiltGraph& g, const SynthesisI
     ps.current.clear();
     ps.out_of_budget = false;
     ps.truncated = false;
-    // Each horizon gets its share of the budget but never runs past the whole search's deadline; after
-    // it, horizons are greedy (first leaf of the best-first descent), so the plan completes in about
-    // the budget however the path goes.
-    ps.deadline = std::min(Clock::now() + std::chrono::microseconds(static_cast<long long>(horizon_budget_ms * 1000)),
+    // Each horizon gets an equal share of what is left of the budget, over the horizons the rest of
+    // the path takes at the behaviours' natural speed (at least one), and never runs past the whole
+    // search's deadline; once the budget is spent, horizons are greedy (the first leaf of the
+    // best-first descent), so the plan completes in about the budget however the path goes. (A
+    // share of the path's length at 60 % of the top speed, at least 1/16, as before, spent the whole
+    // budget in the first 16 horizons of a long path: the 30 s Bandai path was greedy from 11 s on.)
+    const double horizons_left =
+        std::max(1.0, std::ceil(ps.frames_to_end(committed.sigma) / std::max(1u, opt.commit_frames)));
+    const auto share = [&](std::uint64_t total, std::uint64_t spent) {
+      return spent >= total ? std::uint64_t(0) : static_cast<std::uint64_t>(double(total - spent) / horizons_left);
+    };
+    const double elapsed_ms = MsSince(t0);
+    const double horizon_ms = std::max(5.0, (opt.budget_ms - elapsed_ms) / horizons_left);
+    ps.deadline = std::min(Clock::now() + std::chrono::microseconds(static_cast<long long>(horizon_ms * 1000)),
                            search_deadline);
-    if (opt.max_expansions > 0) {
-      // The work budget: the horizon's share, and nothing more once the whole budget is spent.
-      ps.expansion_limit = ps.expansions >= opt.max_expansions
-                               ? ps.expansions
-                               : std::min(ps.expansions + horizon_expansions, std::uint64_t(opt.max_expansions));
-    }
-    if (opt.max_work > 0) {
-      const std::uint64_t spent = ps.work - start_work;
-      ps.work_limit = spent >= opt.max_work ? ps.work : ps.work + std::min(horizon_work, opt.max_work - spent);
-    }
+    if (opt.max_expansions > 0)
+      ps.expansion_limit = ps.expansions + share(opt.max_expansions, ps.expansions - start_expansions);
+    if (opt.max_work > 0) ps.work_limit = ps.work + share(opt.max_work, ps.work - start_work);
     PathState root = committed;
     root.frames = 0;
-    ps.expand(root, opt.horizon_frames);
+    {
+      PathSearch::Node tree;
+      for (int k = 0;; ++k) {
+        ps.lds_limited = false;
+        ps.current.clear();
+        ps.expand(root, opt.horizon_frames, k, tree);
+        if (ps.out_of_budget || ps.cancelled || !ps.lds_limited) break;
+      }
+    }
     if (ps.cancelled) return CancelledError("search cancelled");
     if (ps.out_of_budget || ps.truncated) plan.optimal = false;
     if (ps.best_steps.empty()) {

@@ -147,6 +147,12 @@ struct SearchOptions {
   double w_lag = 1.0;
   double w_label = 1.0;           ///< per frame of the wrong behaviour
   double w_speed = 0.3;           ///< per frame, per m/s off the target speed
+  /// Per transition, on top of its realism cost E(u, v): fewer, longer runs of original frames (E of
+  /// the transitions plans take is often 0.2-0.5 here, less than a few frames of deviation).
+  double w_transition = 0.5;
+  /// Off the path (by more than 0.1 m) the heading term measures the angle to the path point this far
+  /// ahead instead of the path's direction, so a plan that overshoots a bend turns back (0: off).
+  double pursuit_m = 1.0;
   const std::atomic<bool>* cancel = nullptr;
   /// Path search: prune children whose cost + lower bound cannot beat the best leaf (the branch and
   /// bound). false enumerates every leaf: for tests that check pruning never removes the optimum.
