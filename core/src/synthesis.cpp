@@ -145,6 +145,43 @@ StatusOr<SynthesisIndex> BuildSynthesisIndex(const Dataset& ds, const BuiltGraph
       x.edge_motion[k] = x.successor_motion[e.u];
     }
   }
+  x.trapped.assign(x.n, 0);
+  // Trapped, backwards over each clip: trapped if no transition leaves f and the successor is an end or trapped.
+  for (std::uint32_t f = x.n; f-- > 0;) {
+    bool exits = false;
+    for (std::uint32_t k = g.graph.out_begin[f]; k < g.graph.out_begin[f + 1] && !exits; ++k)
+      exits = g.details[k].kind == EdgeKind::kTransition;
+    const std::uint32_t next = x.successor[f];
+    x.trapped[f] = !exits && (next == kNoNode || (next > f && x.trapped[next]));
+  }
+  // Standing starts and ends of moving clips (mean root speed at least kMovingSpeed): the frames
+  // before the root first reaches half the clip's mean speed, and after it last does. A plan that
+  // transitions into them loses speed, and when it is off the path, standing still is what a greedy
+  // descent prefers to walking the wrong way: on the Bandai graph plans looped in walk01's standing
+  // start for the rest of the path (16 -> 21 -> 25 -> 30 -> ... at 25 ms).
+  x.standing.assign(x.n, 0);
+  for (std::uint32_t c = 0, first = 0; c < ds.clips.size(); first += ds.clips[c].num_frames, ++c) {
+    const std::uint32_t nf = ds.clips[c].num_frames;
+    double mean = 0;
+    for (std::uint32_t f = 0; f < nf; ++f) mean += x.velocity[first + f].norm() / nf;
+    if (ds.clips[c].cyclic || mean * x.fps < kMovingSpeed) continue;
+    auto fast = [&](std::uint32_t f) { return x.velocity[first + f].norm() >= 0.5 * mean; };
+    for (std::uint32_t f = 0; f < nf && !fast(f); ++f) x.standing[first + f] = 1;
+    for (std::uint32_t f = nf; f-- > 0 && !fast(f);) x.standing[first + f] = 1;
+  }
+  x.ahead.resize(std::size_t(x.n) * kLookAheadSteps);
+  for (std::uint32_t f = 0; f < x.n; ++f) {
+    FloorMotion m;
+    std::uint32_t at = f, k = 0;
+    for (std::uint32_t j = 0; j < kLookAheadSteps; ++j) {
+      const std::uint32_t want = (j + 1) * kLookAheadStride;
+      for (; k < want && x.successor[at] != kNoNode; ++k) {
+        m = m.then(x.successor_motion[at]);
+        at = x.successor[at];
+      }
+      x.ahead[std::size_t(f) * kLookAheadSteps + j] = m.apply(x.root[at]) + double(want - k) * m.rotate(x.velocity[at]);
+    }
+  }
   std::set<std::string> labels;
   for (const Clip& c : ds.clips) labels.insert(c.labels.begin(), c.labels.end());
   x.labels.assign(labels.begin(), labels.end());
@@ -258,8 +295,6 @@ struct PathState {
 constexpr double kDeadEndPenalty = 1e4;
 /// Off the path by more than this, the heading term points at the path ahead (SearchOptions::pursuit_m).
 constexpr double kPursuitOffset = 0.1;
-/// Root speed (m/s) from which a clip counts as moving (its standing start and end are not entered).
-constexpr double kMovingSpeed = 0.2;
 
 /// The path on the floor with cumulative arc lengths, for projections near a known progress.
 struct FloorPath {
@@ -317,8 +352,6 @@ struct FloorPath {
   }
 };
 
-/// The ordering look-ahead: kAheadSteps samples kAheadStride frames apart (1 s at 30 fps).
-constexpr std::uint32_t kAheadSteps = 6, kAheadStride = 5;
 
 
 struct PathSearch {
@@ -330,13 +363,6 @@ struct PathSearch {
   double length = 0;
   double alpha_rel = 0;
   std::vector<int> label_of_interval;  ///< per behaviour interval: label index
-  /// Per frame f, [f * kAheadSteps + j]: the root, in f's clip coordinates, after playing the clip on
-  /// for (j + 1) kAheadStride frames (following wraps; past an acyclic end, on at its last velocity).
-  std::vector<Eigen::Vector2d> ahead;
-  /// Per frame: no transition leaves it or any later frame of its (acyclic) clip: a plan that gets
-  /// here ends at the clip's end.
-  std::vector<std::uint8_t> trapped;
-  std::vector<std::uint8_t> standing;  ///< per frame: a moving clip's standing start or end: no transition into it
 
   // Budget of the current horizon.
   Clock::time_point deadline;
@@ -463,23 +489,33 @@ struct PathSearch {
   };
 
   /// Ordering only (not a bound): cost + lower bound of s played on along its own clip for
-  /// kAheadSteps x kAheadStride more frames (sampled every kAheadStride frames). Turning clips on a
+  /// kLookAheadSteps x kLookAheadStride more frames (sampled every kLookAheadStride frames). Turning clips on a
   /// straight path, straight ones at a bend and slow ones that fall behind show their cost here, beyond
   /// the few frames a decision scores; without it the greedy descent drifted metres off the path.
-  /// `fill` frames are scored (the samples stand for kAheadStride frames each, the last for the rest),
+  /// `fill` frames are scored (the samples stand for kLookAheadStride frames each, the last for the rest),
   /// so that children of one decision are compared over the same number of frames: a child that
   /// outputs fewer frames would otherwise look cheaper (the lower bound is weak per frame), which made
   /// the greedy descent take a transition at every decision.
   double ordering_key(const PathState& s, std::uint32_t fill) const {
-    if (trapped[s.node] && !s.finished) return s.cost + lower_bound(s) + kDeadEndPenalty;
+    if (idx.trapped[s.node] && !s.finished) return s.cost + lower_bound(s) + kDeadEndPenalty;
     PathState probe = s;
     const std::uint32_t clip = idx.clip_of[s.node];
-    for (std::uint32_t j = 0; j < kAheadSteps && fill > 0 && !probe.finished; ++j) {
-      const std::uint32_t w = j + 1 == kAheadSteps ? fill : std::min(fill, kAheadStride);
-      frame_cost(probe, s.w.apply(ahead[s.node * kAheadSteps + j]), clip, w);
+    for (std::uint32_t j = 0; j < kLookAheadSteps && fill > 0 && !probe.finished; ++j) {
+      const std::uint32_t w = j + 1 == kLookAheadSteps ? fill : std::min(fill, kLookAheadStride);
+      frame_cost(probe, s.w.apply(idx.ahead[s.node * kLookAheadSteps + j]), clip, w);
       fill -= w;
     }
     return probe.cost + lower_bound(probe);
+  }
+
+  /// A leaf of the horizon (the current steps ending in s): kept if its cost + lower bound + penalty
+  /// beats the best so far.
+  void consider_leaf(const PathState& s, double penalty) {
+    const double total = s.cost + lower_bound(s) + penalty;
+    if (total < best) {
+      best = total;
+      best_steps = current;
+    }
   }
 
   /// A decision of the current horizon's search tree, kept across its discrepancy passes so that each
@@ -507,11 +543,7 @@ struct PathSearch {
     if (s.finished || s.frames >= horizon) {
       // (The look-ahead as a terminal cost here was tried: worse on both characters.) A leaf that can
       // only run into an acyclic clip's end is a dead end the next horizon could not leave.
-      const double total = s.cost + lower_bound(s) + (!s.finished && trapped[s.node] ? kDeadEndPenalty : 0.0);
-      if (total < best) {
-        best = total;
-        best_steps = current;
-      }
+      consider_leaf(s, !s.finished && idx.trapped[s.node] ? kDeadEndPenalty : 0.0);
       // Past the deadline the first leaf is all a horizon gets: stop now, not at the next sampled check
       // (up to 127 expansions later, which made a 50 ms search take 200+ ms on a 3000-frame graph).
       if (Clock::now() > deadline) out_of_budget = true;
@@ -536,11 +568,7 @@ struct PathSearch {
     if (children.empty()) {
       // A dead end (an acyclic clip's last frames without transitions): a candidate only if nothing
       // better exists, heavily penalised so the search prefers any way that keeps going.
-      const double total = s.cost + lower_bound(s) + kDeadEndPenalty;
-      if (total < best) {
-        best = total;
-        best_steps = current;
-      }
+      consider_leaf(s, kDeadEndPenalty);
       return;
     }
     auto descend = [&](std::size_t i, int kk) {
@@ -569,7 +597,7 @@ struct PathSearch {
       if (play(c.s, opt.run_frames, c.steps)) children.push_back(std::move(c));
     }
     for (std::uint32_t k = g.graph.out_begin[s.node]; k < g.graph.out_begin[s.node + 1]; ++k) {
-      if (g.details[k].kind != EdgeKind::kTransition || standing[g.graph.edges[k].v]) continue;
+      if (g.details[k].kind != EdgeKind::kTransition || idx.standing[g.graph.edges[k].v]) continue;
       Child c{s, {}, 0};
       transition(c.s, k, c.steps);
       play(c.s, opt.run_frames / 2, c.steps);
@@ -579,7 +607,7 @@ struct PathSearch {
     for (const Child& c : children) longest = std::max(longest, c.s.frames - s.frames);
     for (Child& c : children) {
       c.key = c.s.cost + lower_bound(c.s);
-      c.order = ordering_key(c.s, longest + kAheadSteps * kAheadStride - (c.s.frames - s.frames));
+      c.order = ordering_key(c.s, longest + kLookAheadSteps * kLookAheadStride - (c.s.frames - s.frames));
     }
     std::sort(children.begin(), children.end(), [](const Child& a, const Child& b) { return a.order < b.order; });
     if (opt.max_children > 0 && children.size() > opt.max_children) {
@@ -601,45 +629,6 @@ StatusOr<Plan> PlanPath(const Dataset& ds, const BuiltGraph& g, const SynthesisI
   ps.length = ps.floor.length();
   ps.alpha_rel = g.params.alpha / idx.distance_scale;
   for (const BehaviourInterval& b : path.behaviours) ps.label_of_interval.push_back(idx.label_index(b.label));
-  {
-    ps.trapped.assign(idx.n, 0);
-    // Backwards over each clip: trapped if no transition leaves f and the successor is an end or trapped.
-    for (std::uint32_t f = idx.n; f-- > 0;) {
-      bool exits = false;
-      for (std::uint32_t k = g.graph.out_begin[f]; k < g.graph.out_begin[f + 1] && !exits; ++k)
-        exits = g.details[k].kind == EdgeKind::kTransition;
-      const std::uint32_t next = idx.successor[f];
-      ps.trapped[f] = !exits && (next == kNoNode || (next > f && ps.trapped[next]));
-    }
-    // Standing starts and ends of moving clips (mean root speed at least kMovingSpeed): the frames
-    // before the root first reaches half the clip's mean speed, and after it last does. A plan that
-    // transitions into them loses speed, and when it is off the path, standing still is what a greedy
-    // descent prefers to walking the wrong way: on the Bandai graph plans looped in walk01's standing
-    // start for the rest of the path (16 -> 21 -> 25 -> 30 -> ... at 25 ms).
-    ps.standing.assign(idx.n, 0);
-    for (std::uint32_t c = 0, first = 0; c < ds.clips.size(); first += ds.clips[c].num_frames, ++c) {
-      const std::uint32_t nf = ds.clips[c].num_frames;
-      double mean = 0;
-      for (std::uint32_t f = 0; f < nf; ++f) mean += idx.velocity[first + f].norm() / nf;
-      if (ds.clips[c].cyclic || mean * idx.fps < kMovingSpeed) continue;
-      auto fast = [&](std::uint32_t f) { return idx.velocity[first + f].norm() >= 0.5 * mean; };
-      for (std::uint32_t f = 0; f < nf && !fast(f); ++f) ps.standing[first + f] = 1;
-      for (std::uint32_t f = nf; f-- > 0 && !fast(f);) ps.standing[first + f] = 1;
-    }
-    ps.ahead.resize(std::size_t(idx.n) * kAheadSteps);
-    for (std::uint32_t f = 0; f < idx.n; ++f) {
-      FloorMotion m;
-      std::uint32_t x = f, k = 0;
-      for (std::uint32_t j = 0; j < kAheadSteps; ++j) {
-        const std::uint32_t want = (j + 1) * kAheadStride;
-        for (; k < want && idx.successor[x] != kNoNode; ++k) {
-          m = m.then(idx.successor_motion[x]);
-          x = idx.successor[x];
-        }
-        ps.ahead[std::size_t(f) * kAheadSteps + j] = m.apply(idx.root[x]) + double(want - k) * m.rotate(idx.velocity[x]);
-      }
-    }
-  }
   // Start: the frame (every other frame of the clips showing the first behaviour) whose first horizon
   // is cheapest; its clip is placed at the path's start, travel direction along the first tangent.
   Eigen::Vector2d tangent;

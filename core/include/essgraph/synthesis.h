@@ -43,6 +43,11 @@ inline constexpr double kContactSpeed = 0.3;
 /// A transition aligns the target clip on a foot planted through its whole blend (in every blended frame
 /// of both clips) when at least this many vertices are: BuildSynthesisIndex's edge_motion.
 inline constexpr std::size_t kMinPlantedVertices = 8;
+/// The path search's look-ahead (SynthesisIndex::ahead): kLookAheadSteps samples kLookAheadStride frames
+/// apart (1 s at 30 fps).
+inline constexpr std::uint32_t kLookAheadSteps = 6, kLookAheadStride = 5;
+/// Root speed (m/s) from which an acyclic clip counts as moving (SynthesisIndex::standing).
+inline constexpr double kMovingSpeed = 0.2;
 
 struct SynthesisIndex {
   std::uint32_t n = 0;
@@ -65,6 +70,15 @@ struct SynthesisIndex {
   std::vector<double> label_speed;  ///< [label]: mean root speed of its clips, m per frame
   double fps = 30;
   double distance_scale = 1;
+  /// Path search, per frame f, [f * kLookAheadSteps + j]: the root, in f's clip coordinates, after
+  /// playing the clip on for (j + 1) kLookAheadStride frames (following wraps; past an acyclic end, on
+  /// at its last velocity): the ordering look-ahead.
+  std::vector<Eigen::Vector2d> ahead;
+  /// Per frame: no transition leaves it or any later frame of its (acyclic) clip: a plan that gets
+  /// here ends at the clip's end.
+  std::vector<std::uint8_t> trapped;
+  /// Per frame: a moving clip's standing start or end (path plans take no transition into it).
+  std::vector<std::uint8_t> standing;
   int label_index(const std::string& l) const;  ///< -1 if unknown
 };
 
