@@ -12,6 +12,7 @@ endif()
 
 option(ESSGRAPH_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(ESSGRAPH_BUILD_BENCH "Build the Google Benchmark suites" ON)
+option(ESSGRAPH_WERROR "Treat the project's warnings as errors (CI turns this on)" OFF)
 set(ESSGRAPH_SHARED_DATA "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data" CACHE PATH
     "Third-party test data, read in place (never copied into the repository)")
 
@@ -29,7 +30,14 @@ find_package(Threads REQUIRED)
 find_package(ZLIB REQUIRED)
 
 add_library(essgraph_warnings INTERFACE)
-target_compile_options(essgraph_warnings INTERFACE -Wall -Wextra -Wpedantic -Wno-deprecated-copy)
+target_compile_options(essgraph_warnings INTERFACE -Wall -Wextra -Wpedantic -Wno-deprecated-copy
+                       $<$<BOOL:${ESSGRAPH_WERROR}>:-Werror>)
+# GCC 12 at -O3 reports false positives inside libraries' headers: -Wrestrict in libstdc++'s string
+# concatenation (GCC bug 105329) and -Wmaybe-uninitialized in Eigen's fixed-size JacobiSVD; they stay warnings.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  target_compile_options(essgraph_warnings INTERFACE
+                         $<$<BOOL:${ESSGRAPH_WERROR}>:-Wno-error=restrict -Wno-error=maybe-uninitialized>)
+endif()
 
 add_subdirectory(core)
 add_subdirectory(proto)

@@ -1,7 +1,6 @@
-file(GLOB ESSGRAPH_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cpp)
-foreach(src ${ESSGRAPH_BENCH_SOURCES})
-  get_filename_component(name ${src} NAME_WE)
-  add_executable(${name} ${src})
+foreach(name pose_distance_bench essential_graph_bench interpolation_bench synthesis_bench codec_bench
+             stream_codec_bench load_bench)
+  add_executable(${name} ${name}.cpp)
   target_link_libraries(${name} PRIVATE essgraph::core benchmark::benchmark OpenMeshCore essgraph_warnings)
   target_compile_definitions(${name} PRIVATE ESSGRAPH_SHARED_DATA_DEFAULT="${ESSGRAPH_SHARED_DATA}"
                              ESSGRAPH_TEST_DATA_DEFAULT="${CMAKE_BINARY_DIR}/testdata"

@@ -31,7 +31,7 @@
 #include <vector>
 
 #include "codec/frame_codec.h"
-#include "essgraph/builtin.h"
+#include "essgraph/data/builtin.h"
 
 namespace {
 

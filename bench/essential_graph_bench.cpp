@@ -8,8 +8,8 @@
 #include <map>
 #include <random>
 
-#include "essgraph/essential_graph.h"
-#include "essgraph/transitions.h"
+#include "essgraph/graph/essential_graph.h"
+#include "essgraph/graph/transitions.h"
 
 namespace {
 

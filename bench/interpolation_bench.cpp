@@ -14,9 +14,9 @@
 #include <filesystem>
 #include <numbers>
 
-#include "essgraph/dataset_loader.h"
-#include "essgraph/interpolation.h"
-#include "essgraph/poisson.h"
+#include "essgraph/data/dataset_loader.h"
+#include "essgraph/synth/interpolation.h"
+#include "essgraph/synth/poisson.h"
 
 namespace {
 

@@ -10,10 +10,10 @@
 #include <cstdlib>
 #include <filesystem>
 
-#include "essgraph/dataset_file.h"
-#include "essgraph/dataset_loader.h"
-#include "essgraph/file_util.h"
-#include "essgraph/mesh_io.h"
+#include "essgraph/data/dataset_file.h"
+#include "essgraph/data/dataset_loader.h"
+#include "essgraph/util/file_util.h"
+#include "essgraph/data/mesh_io.h"
 
 namespace {
 

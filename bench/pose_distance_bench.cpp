@@ -13,9 +13,9 @@
 #include <filesystem>
 #include <random>
 
-#include "essgraph/dataset_loader.h"
-#include "essgraph/distance_matrix.h"
-#include "essgraph/pose_distance.h"
+#include "essgraph/data/dataset_loader.h"
+#include "essgraph/metric/distance_matrix.h"
+#include "essgraph/metric/pose_distance.h"
 
 namespace {
 

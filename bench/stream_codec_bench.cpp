@@ -42,12 +42,12 @@
 #include <vector>
 
 #include "codec/frame_codec.h"
-#include "essgraph/builtin.h"
-#include "essgraph/constraints.h"
-#include "essgraph/dataset_file.h"
-#include "essgraph/graph_build.h"
-#include "essgraph/graph_file.h"
-#include "essgraph/motion_stream.h"
+#include "essgraph/data/builtin.h"
+#include "essgraph/synth/constraints.h"
+#include "essgraph/data/dataset_file.h"
+#include "essgraph/graph/graph_load.h"
+#include "essgraph/graph/graph_file.h"
+#include "essgraph/synth/motion_stream.h"
 #include "synth_session.h"
 
 namespace {
@@ -66,14 +66,9 @@ std::shared_ptr<const ServingDataset> Serving() {
     s->content_hash = essgraph::DatasetContentHash(s->dataset);
     const char* dir = std::getenv("ESSGRAPH_TEST_DATA");
     const fs::path graph = fs::path(dir ? dir : ESSGRAPH_TEST_DATA_DEFAULT) / "builtin_default.esg";
-    auto g = essgraph::ReadGraphFile(graph);
-    if (g.ok()) {
-      s->graph = std::move(*g);
-    } else {
-      auto built = essgraph::BuildGraph(s->dataset, essgraph::GraphBuildOptions{});
-      if (!built.ok()) return nullptr;
-      s->graph = std::move(*built);
-    }
+    auto loaded = essgraph::LoadOrBuildGraph(s->dataset, graph, essgraph::LoadOrBuildOptions{.write = false});
+    if (!loaded.ok()) return nullptr;
+    s->graph = std::move(loaded->graph);
     auto idx = essgraph::BuildSynthesisIndex(s->dataset, s->graph);
     const essgraph::Dataset& ds = s->dataset;
     auto ctx = essgraph::InterpolationContext::Create(ds.topology, ds.clips[0].frame(0));

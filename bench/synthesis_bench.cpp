@@ -36,16 +36,16 @@
 #include <utility>
 #include <vector>
 
-#include "essgraph/constraints.h"
-#include "essgraph/dataset_file.h"
-#include "essgraph/dataset_loader.h"
-#include "essgraph/file_util.h"
-#include "essgraph/graph_build.h"
-#include "essgraph/graph_file.h"
-#include "essgraph/interpolation.h"
-#include "essgraph/mesh_io.h"
-#include "essgraph/motion_stream.h"
-#include "essgraph/synthesis.h"
+#include "essgraph/synth/constraints.h"
+#include "essgraph/data/dataset_file.h"
+#include "essgraph/data/dataset_loader.h"
+#include "essgraph/util/file_util.h"
+#include "essgraph/graph/graph_load.h"
+#include "essgraph/graph/graph_file.h"
+#include "essgraph/synth/interpolation.h"
+#include "essgraph/data/mesh_io.h"
+#include "essgraph/synth/motion_stream.h"
+#include "essgraph/synth/synthesis.h"
 
 namespace {
 
@@ -97,19 +97,13 @@ StatusOr<std::unique_ptr<Character>> LoadCharacter(const CharacterSource& src) {
   auto ds = LoadDataset(src.dataset);
   if (!ds.ok()) return ds.status().WithContext(src.how);
   c->ds = std::move(*ds);
-  std::vector<std::uint32_t> frames;
-  for (const Clip& clip : c->ds.clips) frames.push_back(clip.num_frames);
-  const GraphBuildOptions defaults;
-  auto g = ReadGraphFile(src.graph);
-  if (g.ok() && CheckGraphMatches(*g, DatasetContentHash(c->ds), frames, defaults.params).ok()) {
-    c->g = std::move(*g);
-  } else if (src.build_here) {
-    ESSGRAPH_ASSIGN_OR_RETURN(c->g, BuildGraph(c->ds, defaults));
-    c->g.dataset_source = fs::absolute(src.dataset).string();
-    ESSGRAPH_RETURN_IF_ERROR(WriteGraphFile(c->g, src.graph));
-  } else {
-    return FailedPreconditionError(src.graph.string() + " is missing or stale: " + src.how);
-  }
+  LoadOrBuildOptions opt;
+  opt.build_if_needed = src.build_here;
+  opt.dataset_source = fs::absolute(src.dataset).string();
+  auto loaded = LoadOrBuildGraph(c->ds, src.graph, opt);
+  if (!loaded.ok()) return loaded.status().WithContext(src.how);
+  ESSGRAPH_RETURN_IF_ERROR(loaded->write_status);
+  c->g = std::move(loaded->graph);
   ESSGRAPH_ASSIGN_OR_RETURN(c->idx, BuildSynthesisIndex(c->ds, c->g));
   const Dataset& cds = c->ds;  // the rest pose: the first frame of the first clip
   ESSGRAPH_ASSIGN_OR_RETURN(InterpolationContext ctx, InterpolationContext::Create(cds.topology, cds.clips[0].frame(0)));

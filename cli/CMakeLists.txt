@@ -1,4 +1,5 @@
-file(GLOB ESSGRAPH_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-add_executable(essgraph ${ESSGRAPH_CLI_SOURCES})
-target_link_libraries(essgraph PRIVATE essgraph::core CLI11::CLI11 nlohmann_json::nlohmann_json
+# essgraph: the offline tool (datasets, graphs, clips, pictures). The software rasteriser and the PNG
+# writer (render.cpp, zlib) live here: only this tool draws pictures, so core does not depend on zlib.
+add_executable(essgraph main.cpp dataset_commands.cpp graph_commands.cpp synth_commands.cpp render.cpp)
+target_link_libraries(essgraph PRIVATE essgraph::core CLI11::CLI11 nlohmann_json::nlohmann_json ZLIB::ZLIB
                       essgraph_warnings)

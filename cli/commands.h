@@ -2,8 +2,8 @@
 
 #include <CLI/CLI.hpp>
 
-#include "essgraph/dataset_loader.h"
-#include "essgraph/status.h"
+#include "essgraph/data/dataset_loader.h"
+#include "essgraph/util/status.h"
 
 namespace essgraph::cli {
 

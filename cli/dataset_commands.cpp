@@ -8,10 +8,10 @@
 #include <unistd.h>
 
 #include "commands.h"
-#include "essgraph/dataset_file.h"
-#include "essgraph/file_util.h"
-#include "essgraph/mesh_io.h"
-#include "essgraph/render.h"
+#include "essgraph/data/dataset_file.h"
+#include "essgraph/util/file_util.h"
+#include "essgraph/data/mesh_io.h"
+#include "render.h"
 
 namespace essgraph::cli {
 namespace {

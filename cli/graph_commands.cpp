@@ -8,10 +8,10 @@
 #include <sstream>
 
 #include "commands.h"
-#include "essgraph/dataset_file.h"
-#include "essgraph/file_util.h"
-#include "essgraph/graph_build.h"
-#include "essgraph/graph_file.h"
+#include "essgraph/data/dataset_file.h"
+#include "essgraph/util/file_util.h"
+#include "essgraph/graph/graph_file.h"
+#include "essgraph/graph/graph_load.h"
 #include "progress.h"
 
 namespace essgraph::cli {
@@ -175,26 +175,24 @@ void RegisterGraphCommands(CLI::App& app) {
                                                 : ApspMethod::kAuto;
       auto ds = LoadDataset(*spec, *load);
       if (!ds.ok()) return Fail(ds.status());
-      if (*reuse) {
-        std::vector<std::uint32_t> frames;
-        for (const Clip& c : ds->clips) frames.push_back(c.num_frames);
-        auto old = ReadGraphFile(*out);
-        if (old.ok() && CheckGraphMatches(*old, DatasetContentHash(*ds), frames, opt->params).ok()) {
-          std::printf("%s is up to date\n", out->c_str());
-          return;
-        }
-      }
+      LoadOrBuildOptions lo;
+      lo.build = *opt;
+      lo.reuse_file = *reuse;
+      lo.dataset_source = DatasetSourceSpec(*spec);
       auto bar = std::make_shared<ProgressBar>("distances");
-      opt->progress = [bar](const std::string& stage, std::uint64_t done, std::uint64_t total, double el) {
+      lo.build.progress = [bar](const std::string& stage, std::uint64_t done, std::uint64_t total, double el) {
         bar->set_label(stage);
         bar->update(done, total, el);
       };
-      auto g = BuildGraph(*ds, *opt);
+      auto loaded = LoadOrBuildGraph(*ds, *out, lo);
       bar->finish();
-      if (!g.ok()) return Fail(g.status());
-      g->dataset_source = DatasetSourceSpec(*spec);
-      const Status st = WriteGraphFile(*g, *out);
-      if (!st.ok()) return Fail(st);
+      if (!loaded.ok()) return Fail(loaded.status());
+      if (loaded->from_file) {
+        std::printf("%s is up to date\n", out->c_str());
+        return;
+      }
+      if (!loaded->write_status.ok()) return Fail(loaded->write_status);
+      const BuiltGraph* g = &loaded->graph;
       PrintGraph(*g);
       std::printf("wrote %s\n", out->c_str());
     });

@@ -7,14 +7,14 @@
 #include <optional>
 
 #include "commands.h"
-#include "essgraph/constraints.h"
-#include "essgraph/dataset_file.h"
-#include "essgraph/file_util.h"
-#include "essgraph/graph_build.h"
-#include "essgraph/graph_file.h"
-#include "essgraph/mesh_io.h"
-#include "essgraph/motion_stream.h"
-#include "essgraph/synthesis.h"
+#include "essgraph/synth/constraints.h"
+#include "essgraph/data/dataset_file.h"
+#include "essgraph/util/file_util.h"
+#include "essgraph/graph/graph_file.h"
+#include "essgraph/graph/graph_load.h"
+#include "essgraph/data/mesh_io.h"
+#include "essgraph/synth/motion_stream.h"
+#include "essgraph/synth/synthesis.h"
 #include "progress.h"
 
 namespace essgraph::cli {
@@ -43,21 +43,20 @@ Status LoadInputs(const SynthArgs& a, Dataset& ds, BuiltGraph& g) {
     const std::string spec = a.dataset.empty() ? g.dataset_source : a.dataset;
     if (spec.empty()) return InvalidArgumentError(a.source + " does not say which dataset it was built from: pass --dataset");
     ESSGRAPH_ASSIGN_OR_RETURN(ds, LoadDataset(spec, a.load));
-    std::vector<std::uint32_t> frames;
-    for (const Clip& c : ds.clips) frames.push_back(c.num_frames);
-    return CheckGraphMatches(g, DatasetContentHash(ds), frames, g.params).WithContext(a.source);
+    return CheckGraphMatchesDataset(g, ds, g.params).WithContext(a.source);
   }
   ESSGRAPH_ASSIGN_OR_RETURN(ds, LoadDataset(a.source, a.load));
-  GraphBuildOptions opt;
+  LoadOrBuildOptions opt;
+  opt.dataset_source = DatasetSourceSpec(a.source);
   ProgressBar bar("distances");
-  opt.progress = [&bar](const std::string& stage, std::uint64_t done, std::uint64_t total, double el) {
+  opt.build.progress = [&bar](const std::string& stage, std::uint64_t done, std::uint64_t total, double el) {
     bar.set_label(stage);
     bar.update(done, total, el);
   };
-  ESSGRAPH_ASSIGN_OR_RETURN(g, BuildGraph(ds, opt));
+  ESSGRAPH_ASSIGN_OR_RETURN(LoadedGraph loaded, LoadOrBuildGraph(ds, fs::path(a.out) / "graph.esg", opt));
   bar.finish();
-  g.dataset_source = DatasetSourceSpec(a.source);
-  return WriteGraphFile(g, fs::path(a.out) / "graph.esg");
+  g = std::move(loaded.graph);
+  return loaded.write_status;
 }
 
 json SegmentsJson(const Plan& plan) {

@@ -48,10 +48,8 @@ target_link_libraries(essgraph_client_common PUBLIC essgraph::proto gRPC::grpc++
 target_compile_features(essgraph_client_common PUBLIC cxx_std_20)
 
 # --- essgraph-client ---------------------------------------------------------------------------------
-file(GLOB ESSGRAPH_CLIENT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-# load_*.cpp is essgraph-load; the shared pieces come from essgraph_client_common.
-list(FILTER ESSGRAPH_CLIENT_SOURCES EXCLUDE REGEX "/(load_[^/]*|client_common|constraint_json)\\.cpp$")
-add_executable(essgraph-client ${ESSGRAPH_CLIENT_SOURCES})
+add_executable(essgraph-client client_main.cpp info_commands.cpp synth_command.cpp synth_report.cpp
+                               frame_output.cpp)
 # NEVER essgraph::core here (see the top of this file).
 target_link_libraries(essgraph-client PRIVATE essgraph_client_common essgraph::proto essgraph::codec essgraph_client_health
                       gRPC::grpc++ nlohmann_json::nlohmann_json CLI11::CLI11 essgraph_warnings)
@@ -60,8 +58,7 @@ target_compile_features(essgraph-client PRIVATE cxx_std_20)
 # --- essgraph-load -----------------------------------------------------------------------------------
 # The load generator (issue 6): C concurrent Synthesize streams over K connections, callback API. Same
 # thin rule: proto + codec (--decode) + gRPC + nlohmann_json + CLI11, never essgraph::core.
-file(GLOB ESSGRAPH_LOAD_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/load_*.cpp)
-add_executable(essgraph-load ${ESSGRAPH_LOAD_SOURCES})
+add_executable(essgraph-load load_main.cpp load_options.cpp load_runner.cpp load_report.cpp)
 target_link_libraries(essgraph-load PRIVATE essgraph_client_common essgraph::proto essgraph::codec gRPC::grpc++
                       nlohmann_json::nlohmann_json CLI11::CLI11 essgraph_warnings)
 target_compile_features(essgraph-load PRIVATE cxx_std_20)

@@ -1,15 +1,44 @@
-# essgraph::core: the method. Eigen and OpenMesh only; no gRPC, Protobuf or Draco here.
-file(GLOB ESSGRAPH_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-add_library(essgraph_core STATIC ${ESSGRAPH_CORE_SOURCES})
+# essgraph::core: the method, one folder per pipeline stage (data -> metric -> graph -> synth, with util
+# beneath them). Eigen and OpenMesh only; no gRPC, Protobuf, Draco or image code here.
+add_library(essgraph_core STATIC
+  src/util/status.cpp
+  src/util/file_util.cpp
+  src/util/chunk_file.cpp
+  src/data/dataset.cpp
+  src/data/mesh_io.cpp
+  src/data/dataset_loader.cpp
+  src/data/dataset_file.cpp
+  src/data/skeleton.cpp
+  src/data/bvh.cpp
+  src/data/bvh_dataset.cpp
+  src/data/retarget.cpp
+  src/data/body.cpp
+  src/data/builtin.cpp
+  src/metric/pose_distance.cpp
+  src/metric/distance_matrix.cpp
+  src/graph/transitions.cpp
+  src/graph/essential_graph.cpp
+  src/graph/graph_stats.cpp
+  src/graph/built_graph.cpp
+  src/graph/graph_file.cpp
+  src/graph/graph_build.cpp
+  src/graph/graph_load.cpp
+  src/synth/constraints.cpp
+  src/synth/synthesis.cpp
+  src/synth/poisson.cpp
+  src/synth/interpolation.cpp
+  src/synth/geodesic_kernel_portable.cpp
+  src/synth/geodesic_kernel_avx2.cpp
+  src/synth/motion_stream.cpp)
 add_library(essgraph::core ALIAS essgraph_core)
 target_include_directories(essgraph_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                          PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(essgraph_core
   PUBLIC Eigen3::Eigen Threads::Threads
-  PRIVATE OpenMeshCore nlohmann_json::nlohmann_json ZLIB::ZLIB essgraph_warnings)
+  PRIVATE OpenMeshCore nlohmann_json::nlohmann_json essgraph_warnings)
 target_compile_definitions(essgraph_core PRIVATE _USE_MATH_DEFINES)
 set_target_properties(essgraph_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
-# The batched geodesic kernel (src/geodesic_kernel.inc), compiled twice; nothing else is built with these
+# The batched geodesic kernel (src/synth/geodesic_kernel.inc), compiled twice; nothing else is built with these
 # flags. Both files hold builtins-only code over raw arrays: -fno-math-errno (nothing there reads errno) lets
 # sqrt vectorise and -fno-trapping-math (nothing there reads the floating-point exception flags) lets the
 # selects be if-converted; neither changes a computed value (no reassociation, no approximation, IEEE
@@ -20,8 +49,8 @@ if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
     list(APPEND _kernel_flags $<$<NOT:$<CONFIG:Debug>>:-fvect-cost-model=dynamic>)
   endif()
-  set_source_files_properties(src/geodesic_kernel_portable.cpp PROPERTIES COMPILE_OPTIONS "${_kernel_flags}")
+  set_source_files_properties(src/synth/geodesic_kernel_portable.cpp PROPERTIES COMPILE_OPTIONS "${_kernel_flags}")
   if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
-    set_source_files_properties(src/geodesic_kernel_avx2.cpp PROPERTIES COMPILE_OPTIONS "${_kernel_flags};-mavx2;-mfma")
+    set_source_files_properties(src/synth/geodesic_kernel_avx2.cpp PROPERTIES COMPILE_OPTIONS "${_kernel_flags};-mavx2;-mfma")
   endif()
 endif()

@@ -5,7 +5,7 @@
 
 #include <fstream>
 
-#include "essgraph/dataset_file.h"
+#include "essgraph/data/dataset_file.h"
 
 namespace essgraph::server {
 

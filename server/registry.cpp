@@ -5,10 +5,10 @@
 #include <chrono>
 #include <nlohmann/json.hpp>
 
-#include "essgraph/dataset_file.h"
-#include "essgraph/dataset_loader.h"
-#include "essgraph/file_util.h"
-#include "essgraph/graph_build.h"
+#include "essgraph/data/dataset_file.h"
+#include "essgraph/data/dataset_loader.h"
+#include "essgraph/util/file_util.h"
+#include "essgraph/graph/graph_load.h"
 
 namespace essgraph::server {
 
@@ -94,56 +94,46 @@ Status DatasetRegistry::MakeReady(std::size_t i) {
   auto serving = std::make_shared<ServingDataset>();
   serving->dataset = *ds;
   serving->content_hash = DatasetContentHash(*ds);
-  const GraphBuildOptions defaults;
-  std::vector<std::uint32_t> frames;
-  for (const Clip& c : ds->clips) frames.push_back(c.num_frames);
   const fs::path cache = cache_dir_ / (name + "-" + HexU64(serving->content_hash) + ".esg");
-  bool loaded = false;
-  if (fs::exists(cache)) {
-    auto g = ReadGraphFile(cache);
-    if (!g.ok()) {
-      spdlog::warn("dataset {}: cache {} refused ({}); rebuilding", name, cache.string(), g.status().ToString());
-    } else if (Status st = CheckGraphMatches(*g, serving->content_hash, frames, defaults.params); !st.ok()) {
-      spdlog::warn("dataset {}: cache {} is stale ({}); rebuilding", name, cache.string(), st.message());
-    } else {
-      serving->graph = std::move(*g);
-      serving->from_cache = true;
-      loaded = true;
-      spdlog::info("dataset {}: graph loaded from cache {} ({} edges)", name, cache.string(),
-                   serving->graph.graph.edges.size());
+  LoadOrBuildOptions opt;
+  opt.dataset_source = entries_[i].snap.source;
+  opt.build.cancel = &cancel_;
+  opt.build.threads = build_threads_;
+  auto last_log = std::chrono::steady_clock::now() - std::chrono::seconds(10);
+  opt.build.progress = [&](const std::string& stage, std::uint64_t done, std::uint64_t total, double elapsed) {
+    const double frac = total ? double(done) / double(total) : 0;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      // Distances dominate the build: weight the stages so progress moves evenly.
+      entries_[i].snap.progress = stage == "distances" ? 0.9 * frac : 0.9 + 0.1 * frac;
+      entries_[i].snap.message = stage;
     }
-  }
-  if (!loaded) {
-    GraphBuildOptions opt;
-    opt.cancel = &cancel_;
-    opt.threads = build_threads_;
-    auto last_log = std::chrono::steady_clock::now() - std::chrono::seconds(10);
-    opt.progress = [&](const std::string& stage, std::uint64_t done, std::uint64_t total, double elapsed) {
-      const double frac = total ? double(done) / double(total) : 0;
-      {
-        std::lock_guard<std::mutex> lock(mutex_);
-        // Distances dominate the build: weight the stages so progress moves evenly.
-        entries_[i].snap.progress = stage == "distances" ? 0.9 * frac : 0.9 + 0.1 * frac;
-        entries_[i].snap.message = stage;
-      }
-      const auto now = std::chrono::steady_clock::now();
-      if (now - last_log > std::chrono::seconds(2) || done == total) {
-        last_log = now;
-        const double eta = done ? elapsed * double(total - done) / double(done) : 0;
-        spdlog::info("dataset {}: {} {}/{} ({:.1f}%), {:.1f} s elapsed, ETA {:.1f} s", name, stage, done, total,
-                     100 * frac, elapsed, eta);
-      }
-    };
+    const auto now = std::chrono::steady_clock::now();
+    if (now - last_log > std::chrono::seconds(2) || done == total) {
+      last_log = now;
+      const double eta = done ? elapsed * double(total - done) / double(done) : 0;
+      spdlog::info("dataset {}: {} {}/{} ({:.1f}%), {:.1f} s elapsed, ETA {:.1f} s", name, stage, done, total,
+                   100 * frac, elapsed, eta);
+    }
+  };
+  opt.before_build = [&](const Status& why) {
+    if (why.code() == StatusCode::kDataLoss)
+      spdlog::warn("dataset {}: cache {} refused ({}); rebuilding", name, cache.string(), why.ToString());
+    else if (why.code() == StatusCode::kFailedPrecondition)
+      spdlog::warn("dataset {}: cache {} is stale ({}); rebuilding", name, cache.string(), why.message());
     spdlog::info("dataset {}: building the essential graph ({} frames)", name, ds->num_frames());
-    ESSGRAPH_ASSIGN_OR_RETURN(serving->graph, BuildGraph(*ds, opt));
-    serving->graph.dataset_source = entries_[i].snap.source;
-    std::error_code ec;
-    fs::create_directories(cache_dir_, ec);
-    if (Status st = WriteGraphFile(serving->graph, cache); !st.ok())
-      spdlog::warn("dataset {}: could not write cache {}: {}", name, cache.string(), st.ToString());
+  };
+  ESSGRAPH_ASSIGN_OR_RETURN(LoadedGraph loaded, LoadOrBuildGraph(*ds, cache, opt));
+  if (!loaded.write_status.ok())
+    spdlog::warn("dataset {}: could not write cache {}: {}", name, cache.string(), loaded.write_status.ToString());
+  serving->graph = std::move(loaded.graph);
+  serving->from_cache = loaded.from_file;
+  if (loaded.from_file)
+    spdlog::info("dataset {}: graph loaded from cache {} ({} edges)", name, cache.string(),
+                 serving->graph.graph.edges.size());
+  else
     spdlog::info("dataset {}: graph built: {} edges ({:.2f}% of N^2), cached at {}", name,
                  serving->graph.graph.edges.size(), 100 * serving->graph.stats.edge_fraction, cache.string());
-  }
   ESSGRAPH_ASSIGN_OR_RETURN(serving->index, BuildSynthesisIndex(serving->dataset, serving->graph));
   const Dataset& cds = serving->dataset;
   ESSGRAPH_ASSIGN_OR_RETURN(InterpolationContext ctx,

@@ -12,11 +12,11 @@
 #include <thread>
 #include <vector>
 
-#include "essgraph/dataset.h"
-#include "essgraph/graph_file.h"
-#include "essgraph/interpolation.h"
-#include "essgraph/status.h"
-#include "essgraph/synthesis.h"
+#include "essgraph/data/dataset.h"
+#include "essgraph/graph/built_graph.h"
+#include "essgraph/synth/interpolation.h"
+#include "essgraph/util/status.h"
+#include "essgraph/synth/synthesis.h"
 
 namespace essgraph::server {
 

@@ -7,9 +7,9 @@
 #include <random>
 
 #include "codec/frame_codec.h"
-#include "essgraph/constraints.h"
-#include "essgraph/mesh_io.h"
-#include "essgraph/pose_distance.h"
+#include "essgraph/synth/constraints.h"
+#include "essgraph/data/mesh_io.h"
+#include "essgraph/metric/pose_distance.h"
 
 namespace essgraph::server {
 

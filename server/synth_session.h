@@ -13,8 +13,8 @@
 #include <unordered_map>
 #include <vector>
 
-#include "essgraph/motion_stream.h"
-#include "essgraph/status.h"
+#include "essgraph/synth/motion_stream.h"
+#include "essgraph/util/status.h"
 #include "essgraph/v1/essgraph.pb.h"
 #include "registry.h"
 

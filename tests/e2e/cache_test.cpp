@@ -4,10 +4,10 @@
 #include <filesystem>
 #include <thread>
 
-#include "essgraph/dataset_file.h"
-#include "essgraph/dataset_loader.h"
-#include "essgraph/file_util.h"
-#include "essgraph/graph_file.h"
+#include "essgraph/data/dataset_file.h"
+#include "essgraph/data/dataset_loader.h"
+#include "essgraph/util/file_util.h"
+#include "essgraph/graph/graph_file.h"
 #include "registry.h"
 
 namespace essgraph::server {

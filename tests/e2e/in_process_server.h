@@ -11,9 +11,9 @@
 #include <string>
 #include <thread>
 
-#include "essgraph/dataset_file.h"
-#include "essgraph/dataset_loader.h"
-#include "essgraph/file_util.h"
+#include "essgraph/data/dataset_file.h"
+#include "essgraph/data/dataset_loader.h"
+#include "essgraph/util/file_util.h"
 #include "essgraph/v1/essgraph.pb.h"
 #include "server.h"
 

@@ -16,12 +16,12 @@
 #include <string>
 #include <vector>
 
-#include "essgraph/dataset_file.h"
-#include "essgraph/dataset_loader.h"
-#include "essgraph/file_util.h"
-#include "essgraph/graph_build.h"
-#include "essgraph/graph_file.h"
-#include "essgraph/mesh_io.h"
+#include "essgraph/data/dataset_file.h"
+#include "essgraph/data/dataset_loader.h"
+#include "essgraph/util/file_util.h"
+#include "essgraph/graph/graph_load.h"
+#include "essgraph/graph/graph_file.h"
+#include "essgraph/data/mesh_io.h"
 #include "in_process_server.h"
 #include "subprocess.h"
 
@@ -193,9 +193,7 @@ std::string CheckCacheFile(const fs::path& file, const std::string& name, const 
   auto ds = LoadDataset(spec, opt);
   if (!ds.ok()) return ds.status().ToString();
   if (file.filename() != name + "-" + HexU64(DatasetContentHash(*ds)) + ".esg") return "unexpected file name " + file.filename().string();
-  std::vector<std::uint32_t> frames;
-  for (const Clip& c : ds->clips) frames.push_back(c.num_frames);
-  const Status st = CheckGraphMatches(*g, DatasetContentHash(*ds), frames, GraphBuildOptions().params);
+  const Status st = CheckGraphMatchesDataset(*g, *ds, GraphBuildOptions().params);
   return st.ok() ? "" : st.ToString();
 }
 

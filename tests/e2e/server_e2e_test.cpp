@@ -11,7 +11,7 @@
 
 #include "codec/frame_codec.h"
 #include "essgraph/v1/essgraph.grpc.pb.h"
-#include "essgraph/motion_stream.h"
+#include "essgraph/synth/motion_stream.h"
 #include "in_process_server.h"
 #include "synth_session.h"
 

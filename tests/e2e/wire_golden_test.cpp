@@ -33,7 +33,7 @@
 #include <vector>
 
 #include "codec/frame_codec.h"
-#include "essgraph/motion_stream.h"
+#include "essgraph/synth/motion_stream.h"
 #include "essgraph/v1/essgraph.grpc.pb.h"
 #include "in_process_server.h"
 #include "synth_session.h"

@@ -1,4 +1,4 @@
-#include "essgraph/body.h"
+#include "essgraph/data/body.h"
 
 #include <gtest/gtest.h>
 

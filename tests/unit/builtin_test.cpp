@@ -1,4 +1,4 @@
-#include "essgraph/builtin.h"
+#include "essgraph/data/builtin.h"
 
 #include <gtest/gtest.h>
 

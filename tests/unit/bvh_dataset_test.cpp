@@ -3,7 +3,7 @@
 
 #include <fstream>
 
-#include "essgraph/dataset_loader.h"
+#include "essgraph/data/dataset_loader.h"
 #include "test_data.h"
 
 namespace essgraph {

@@ -1,6 +1,6 @@
 // BVH parsing: FK answers on tiny files built in code, every error message, units, trajectories, and
 // the real Bandai / CMU files (read in place from ESSGRAPH_SHARED_DATA).
-#include "essgraph/bvh.h"
+#include "essgraph/data/bvh.h"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>

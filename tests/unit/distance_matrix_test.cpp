@@ -1,4 +1,4 @@
-#include "essgraph/distance_matrix.h"
+#include "essgraph/metric/distance_matrix.h"
 
 #include <gtest/gtest.h>
 
@@ -11,8 +11,8 @@
 #include <thread>
 #include <utility>
 
-#include "essgraph/dataset_loader.h"
-#include "essgraph/pose_distance.h"
+#include "essgraph/data/dataset_loader.h"
+#include "essgraph/metric/pose_distance.h"
 #include "test_data.h"
 
 namespace essgraph {

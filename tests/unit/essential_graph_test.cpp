@@ -1,10 +1,10 @@
-#include "essgraph/essential_graph.h"
+#include "essgraph/graph/essential_graph.h"
 
 #include <gtest/gtest.h>
 
 #include <random>
 
-#include "essgraph/transitions.h"
+#include "essgraph/graph/transitions.h"
 
 namespace essgraph {
 namespace {
@@ -199,7 +199,7 @@ TEST(Transitions, RejectsBadOptions) {
 }  // namespace
 }  // namespace essgraph
 
-#include "essgraph/graph_stats.h"
+#include "essgraph/graph/graph_stats.h"
 
 namespace essgraph {
 namespace {

@@ -1,8 +1,8 @@
-#include "essgraph/graph_file.h"
+#include "essgraph/graph/graph_file.h"
 
 #include <gtest/gtest.h>
 
-#include "essgraph/file_util.h"
+#include "essgraph/util/file_util.h"
 #include "test_data.h"
 
 namespace essgraph {

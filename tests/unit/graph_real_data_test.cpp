@@ -3,12 +3,12 @@
 
 #include <fstream>
 
-#include "essgraph/dataset_loader.h"
-#include "essgraph/distance_matrix.h"
-#include "essgraph/essential_graph.h"
-#include "essgraph/graph_build.h"
-#include "essgraph/graph_file.h"
-#include "essgraph/graph_stats.h"
+#include "essgraph/data/dataset_loader.h"
+#include "essgraph/metric/distance_matrix.h"
+#include "essgraph/graph/essential_graph.h"
+#include "essgraph/graph/graph_build.h"
+#include "essgraph/graph/graph_file.h"
+#include "essgraph/graph/graph_stats.h"
 #include "test_data.h"
 
 namespace essgraph {

@@ -1,5 +1,5 @@
 // PoissonSolver (poisson.h) and pose interpolation (interpolation.h).
-#include "essgraph/interpolation.h"
+#include "essgraph/synth/interpolation.h"
 
 #include <gtest/gtest.h>
 
@@ -11,9 +11,9 @@
 #include <numbers>
 #include <random>
 
-#include "essgraph/dataset_loader.h"
-#include "essgraph/poisson.h"
-#include "geodesic_kernel.h"  // core/src: the batched kernel's elementary functions
+#include "essgraph/data/dataset_loader.h"
+#include "essgraph/synth/poisson.h"
+#include "synth/geodesic_kernel.h"  // core/src: the batched kernel's elementary functions
 #include "test_data.h"
 
 namespace essgraph {

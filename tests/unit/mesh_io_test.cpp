@@ -1,4 +1,4 @@
-#include "essgraph/mesh_io.h"
+#include "essgraph/data/mesh_io.h"
 
 #include <gtest/gtest.h>
 
@@ -6,9 +6,9 @@
 #include <fstream>
 #include <random>
 
-#include "essgraph/dataset_file.h"
-#include "essgraph/dataset_loader.h"
-#include "essgraph/file_util.h"
+#include "essgraph/data/dataset_file.h"
+#include "essgraph/data/dataset_loader.h"
+#include "essgraph/util/file_util.h"
 #include "test_data.h"
 
 namespace essgraph {

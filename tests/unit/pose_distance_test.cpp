@@ -1,4 +1,4 @@
-#include "essgraph/pose_distance.h"
+#include "essgraph/metric/pose_distance.h"
 
 #include <gtest/gtest.h>
 
@@ -8,7 +8,7 @@
 #include <map>
 #include <random>
 
-#include "essgraph/dataset_loader.h"
+#include "essgraph/data/dataset_loader.h"
 #include "test_data.h"
 
 namespace essgraph {

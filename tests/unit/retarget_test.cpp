@@ -1,6 +1,6 @@
 // Retargeting and skinning: exact answers on a tiny synthetic rig, error messages, the MakeHuman
 // template, and real Bandai / CMU clips skinned onto it (read in place from ESSGRAPH_SHARED_DATA).
-#include "essgraph/retarget.h"
+#include "essgraph/data/retarget.h"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>

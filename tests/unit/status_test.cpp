@@ -1,4 +1,4 @@
-#include "essgraph/status.h"
+#include "essgraph/util/status.h"
 
 #include <gtest/gtest.h>
 

@@ -1,14 +1,15 @@
-#include "essgraph/synthesis.h"
+#include "essgraph/synth/synthesis.h"
 
 #include <gtest/gtest.h>
 
 #include <atomic>
 #include <cmath>
 
-#include "essgraph/constraints.h"
-#include "essgraph/dataset_loader.h"
-#include "essgraph/dataset_file.h"
-#include "essgraph/graph_build.h"
+#include "essgraph/synth/constraints.h"
+#include "essgraph/data/dataset_loader.h"
+#include "essgraph/data/dataset_file.h"
+#include "essgraph/graph/graph_file.h"
+#include "essgraph/graph/graph_load.h"
 #include "test_data.h"
 
 namespace essgraph {
@@ -96,16 +97,7 @@ struct BuiltinFixture {
       x.ds = *LoadDataset("builtin");
       const GraphBuildOptions opt;
       const auto cache = testing::ExtractedData() / "builtin_default.esg";
-      std::vector<std::uint32_t> frames;
-      for (const Clip& c : x.ds.clips) frames.push_back(c.num_frames);
-      auto cached = ReadGraphFile(cache);
-      if (cached.ok() && CheckGraphMatches(*cached, DatasetContentHash(x.ds), frames, opt.params).ok()) {
-        x.g = std::move(*cached);
-      } else {
-        x.g = *BuildGraph(x.ds, opt);
-        std::filesystem::create_directories(cache.parent_path());
-        (void)WriteGraphFile(x.g, cache);
-      }
+      x.g = std::move(LoadOrBuildGraph(x.ds, cache, LoadOrBuildOptions{.build = opt})->graph);
       x.idx = *BuildSynthesisIndex(x.ds, x.g);
       return x;
     }();
@@ -335,8 +327,8 @@ TEST(Synthesis, PosesAreReachedAtTheirTimes) {
 
 #include <fstream>
 
-#include "essgraph/file_util.h"
-#include "essgraph/motion_stream.h"
+#include "essgraph/util/file_util.h"
+#include "essgraph/synth/motion_stream.h"
 
 namespace essgraph {
 namespace {
@@ -546,7 +538,7 @@ TEST(MotionStreamTest, TransitionFramesInTargetCoordinatesPlaceToTheStreamFrames
 }  // namespace
 }  // namespace essgraph
 
-#include "essgraph/mesh_io.h"
+#include "essgraph/data/mesh_io.h"
 
 namespace essgraph {
 namespace {

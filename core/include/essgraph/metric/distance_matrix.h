@@ -1,0 +1,109 @@
+// The N x N pose-distance matrix of a dataset (N = all frames, FrameId numbering): d(i, j) of
+// pose_distance.h for every pair, computed once per dataset on all cores. Symmetric with a zero diagonal,
+// so only the strict upper triangle is stored, in float32: N (N - 1) / 2 floats (N = 5000: 50 MB).
+//
+// Cost: N (N - 1) / 2 pair distances of #F triangle pairs each, plus one feature computation per frame.
+// Measured (bench/pose_distance_bench.cpp, 2 vCPU EPYC 2.1 GHz): 30-40 M triangle-pairs/s per thread,
+// 1.7x with 2 threads; 200 frames of a 9 800-triangle mesh: 5.4 s on 1 thread, 3.1-3.2 s on 2; the 175
+// crane frames (20 000 triangles): 5.0-5.4 s on 2 threads. Rule of thumb: N^2 #F / 1.2e8 seconds on
+// these 2 threads (N = 5000 frames of a 20k-triangle character: about 70 minutes).
+//
+// Feature memory. The fast distance reads per-frame features (PoseFeatures): 8 scalars per triangle and 2
+// per vertex, i.e. with float32 features (the default) 32 #F + 8 #V bytes per frame; a 10k-vertex,
+// 20k-triangle character takes 0.72 MB per frame, 720 MB for 1000 frames (double features: twice that).
+// float32 features change d by ~1e-9 relative on real data (measured on the crane; see the tests), far below
+// the float32 rounding of the stored matrix (6e-8). When N times the per-frame size exceeds
+// DistanceMatrixOptions::max_feature_bytes, the features are not kept for all frames: the matrix is
+// computed in blocks of B frames per thread (2 B frames of features per thread, B chosen from the budget)
+// and the features of a block are recomputed once per block row, an overhead of about 2.4 / B of the
+// pair work (one frame's features cost about 2.4 pair distances; measured: +7% at B = 22). The result is
+// the same to the last bit in both modes and for any thread count.
+#pragma once
+
+#include <atomic>
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <span>
+#include <vector>
+
+#include "essgraph/data/dataset.h"
+#include "essgraph/util/ids.h"
+#include "essgraph/util/status.h"
+
+namespace essgraph {
+
+/// Symmetric N x N matrix with zero diagonal; owns the packed strict upper triangle (row-major, i < j).
+class DistanceMatrix {
+ public:
+  DistanceMatrix() = default;
+  /// All distances 0. May throw std::bad_alloc (ComputeDistanceMatrix reports RESOURCE_EXHAUSTED instead).
+  explicit DistanceMatrix(std::uint32_t n) : n_(n), packed_(PackedSize(n), 0.0f) {}
+
+  std::uint32_t size() const { return n_; }
+  /// d(i, j) = d(j, i); 0 on the diagonal. \pre i, j < size().
+  float operator()(std::uint32_t i, std::uint32_t j) const {
+    if (i == j) return 0.0f;
+    return i < j ? packed_[Index(i, j)] : packed_[Index(j, i)];
+  }
+  float operator()(FrameId i, FrameId j) const { return (*this)(i.value, j.value); }
+  /// Sets d(i, j) and d(j, i). \pre i != j, both < size().
+  void set(std::uint32_t i, std::uint32_t j, float d) { packed_[i < j ? Index(i, j) : Index(j, i)] = d; }
+
+  /// Position of (i, j), i < j, in the packed upper triangle: rows of length n-1, n-2, ..., 1.
+  std::uint64_t Index(std::uint32_t i, std::uint32_t j) const {
+    return std::uint64_t(i) * (2 * std::uint64_t(n_) - i - 1) / 2 + (j - i - 1);
+  }
+  static std::uint64_t PackedSize(std::uint32_t n) { return n < 2 ? 0 : std::uint64_t(n) * (n - 1) / 2; }
+  /// The packed strict upper triangle (for serialisation): PackedSize(size()) floats.
+  std::span<const float> packed() const { return packed_; }
+  std::span<float> packed() { return packed_; }
+  std::size_t bytes() const { return packed_.size() * sizeof(float); }
+
+ private:
+  std::uint32_t n_ = 0;
+  std::vector<float> packed_;
+};
+
+enum class AlignmentWeights {
+  kRestVertexArea,  ///< VertexAreaWeights of the dataset's first frame (first clip, frame 0)
+  kUniform,         ///< every vertex counts the same
+};
+
+struct DistanceMatrixOptions {
+  /// Worker threads; 0 means std::thread::hardware_concurrency(). Rows (or block rows) are handed out
+  /// dynamically, longest first, so that uneven row lengths balance.
+  unsigned threads = 0;
+  AlignmentWeights weights = AlignmentWeights::kRestVertexArea;
+  /// float32 features (32 B per triangle per frame) instead of double (64 B). See the header comment.
+  bool compact_features = true;
+  /// Budget for features kept in memory at once (bytes); beyond it the blocked mode is used.
+  std::size_t max_feature_bytes = std::size_t(1) << 30;
+  /// Called from the calling thread about every progress_interval_s while the matrix is computed (never
+  /// more often), and once at the end with done_pairs == total_pairs (not when cancelled or failed).
+  std::function<void(std::uint64_t done_pairs, std::uint64_t total_pairs, double elapsed_s)> progress;
+  double progress_interval_s = 0.5;
+  /// If set and it becomes true, workers stop at the next row (or block pair) and the call returns
+  /// CANCELLED. Not owned; must outlive the call.
+  const std::atomic<bool>* cancel = nullptr;
+};
+
+/// What a computation did (for logs and benchmarks).
+struct DistanceMatrixStats {
+  unsigned threads = 0;
+  std::uint64_t pairs = 0;
+  bool blocked = false;            ///< features recomputed per block (the budget was too small for all)
+  std::uint32_t block_frames = 1;  ///< B of the blocked mode (1 when all features are resident)
+  std::size_t feature_bytes = 0;   ///< peak bytes of features held (all frames, or 2 B per thread)
+  std::size_t matrix_bytes = 0;
+  double feature_seconds = 0;      ///< resident mode: the up-front feature pass
+  double total_seconds = 0;
+};
+
+/// Computes d(i, j) for all frames of the dataset (pose_distance.h, b aligned onto a on the floor).
+/// Errors: the dataset's ValidateDataset error; CANCELLED; RESOURCE_EXHAUSTED if the matrix cannot be
+/// allocated. `stats` (optional, owned by the caller) is filled on success.
+StatusOr<DistanceMatrix> ComputeDistanceMatrix(const Dataset& dataset, const DistanceMatrixOptions& options = {},
+                                               DistanceMatrixStats* stats = nullptr);
+
+}  // namespace essgraph

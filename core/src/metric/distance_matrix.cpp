@@ -1,0 +1,249 @@
+#include "essgraph/metric/distance_matrix.h"
+
+#include <algorithm>
+#include <chrono>
+#include <condition_variable>
+#include <mutex>
+#include <new>
+#include <string>
+#include <system_error>
+#include <thread>
+
+#include "essgraph/metric/pose_distance.h"
+
+namespace essgraph {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Seconds(Clock::time_point since) { return std::chrono::duration<double>(Clock::now() - since).count(); }
+
+/// Runs `work` on `threads` threads while the calling thread calls `tick` every `interval` seconds until
+/// all are done. If no thread can be started, runs `work` inline (without ticks). Returns the number of
+/// threads that ran.
+unsigned RunWorkers(unsigned threads, const std::function<void()>& work, const std::function<void()>& tick,
+                    double interval) {
+  std::mutex mu;
+  std::condition_variable cv;
+  unsigned running = 0;
+  std::vector<std::thread> pool;
+  pool.reserve(threads);
+  for (unsigned t = 0; t < threads; ++t) {
+    try {
+      {
+        std::lock_guard<std::mutex> lk(mu);
+        ++running;
+      }
+      pool.emplace_back([&] {
+        work();
+        std::lock_guard<std::mutex> lk(mu);
+        if (--running == 0) cv.notify_all();
+      });
+    } catch (const std::system_error&) {  // cannot start more threads: go on with those we have
+      std::lock_guard<std::mutex> lk(mu);
+      --running;
+      break;
+    }
+  }
+  if (pool.empty()) {
+    work();
+    return 1;
+  }
+  {
+    std::unique_lock<std::mutex> lk(mu);
+    const auto period = std::chrono::duration<double>(std::max(interval, 1e-3));
+    while (running > 0) {
+      if (!cv.wait_for(lk, period, [&] { return running == 0; })) {
+        lk.unlock();
+        if (tick) tick();
+        lk.lock();
+      }
+    }
+  }
+  for (std::thread& t : pool) t.join();
+  return static_cast<unsigned>(pool.size());
+}
+
+template <class Scalar>
+class MatrixJob {
+ public:
+  using Features = BasicPoseFeatures<Scalar>;
+
+  MatrixJob(const Dataset& ds, std::span<const double> weights, const DistanceMatrixOptions& opt, DistanceMatrix& out)
+      : ds_(ds), weights_(weights), opt_(opt), out_(out) {
+    for (const Clip& c : ds.clips)
+      for (std::uint32_t f = 0; f < c.num_frames; ++f) frames_.push_back(c.frame(f));
+    n_ = static_cast<std::uint32_t>(frames_.size());
+    total_ = DistanceMatrix::PackedSize(n_);
+  }
+
+  std::uint64_t total() const { return total_; }
+  std::uint64_t done() const { return done_.load(std::memory_order_relaxed); }
+  bool cancelled() const { return cancelled_.load(std::memory_order_relaxed); }
+  bool out_of_memory() const { return out_of_memory_.load(std::memory_order_relaxed); }
+
+  /// Chooses resident or blocked mode for `threads` workers.
+  void Plan(unsigned threads) {
+    const std::size_t per_frame = Features::BytesFor(ds_.topology.num_vertices, ds_.topology.num_triangles());
+    per_frame_ = per_frame;
+    if (std::size_t(n_) * per_frame <= opt_.max_feature_bytes) {
+      block_ = 1;
+      resident_ = true;
+    } else {
+      const std::size_t by_budget = opt_.max_feature_bytes / (std::size_t(2) * std::max(1u, threads) * per_frame);
+      // At least 4 block rows per thread keeps the dynamic schedule (longest rows first) balanced.
+      const std::size_t by_balance = std::max<std::size_t>(1, n_ / (4 * std::max(1u, threads)));
+      block_ = static_cast<std::uint32_t>(std::max<std::size_t>(1, std::min(by_budget, by_balance)));
+      resident_ = false;
+    }
+    num_blocks_ = (n_ + block_ - 1) / block_;
+  }
+  bool resident() const { return resident_; }
+  std::uint32_t block() const { return block_; }
+  std::uint32_t num_blocks() const { return num_blocks_; }
+  std::size_t feature_bytes(unsigned threads) const {
+    return resident_ ? std::size_t(n_) * per_frame_ : std::size_t(threads) * 2 * block_ * per_frame_;
+  }
+
+  /// Resident mode, phase 1: allocates the feature slots (may throw std::bad_alloc).
+  void AllocateResident() { all_.resize(n_); }
+  /// Resident mode, phase 1 worker: features of every frame, frames handed out dynamically.
+  void FeatureWorker() { Guarded([this] { ComputeAllFeatures(); }); }
+  /// Phase 2 worker: block rows I = 0, 1, ... (longest first), each against blocks J >= I.
+  void PairWorker() { Guarded([this] { ComputePairs(); }); }
+
+ private:
+  // No exception may leave a thread: an allocation failure stops every worker and is reported.
+  template <class F>
+  void Guarded(F&& f) {
+    try {
+      f();
+    } catch (const std::bad_alloc&) {
+      out_of_memory_.store(true, std::memory_order_relaxed);
+    }
+  }
+
+  void ComputeAllFeatures() {
+    for (;;) {
+      if (CheckCancel()) return;
+      const std::uint32_t f = next_frame_.fetch_add(1, std::memory_order_relaxed);
+      if (f >= n_) return;
+      ComputePoseFeaturesInto(ds_.topology, frames_[f], weights_, all_[f]);
+    }
+  }
+
+  void ComputePairs() {
+    std::vector<Features> scratch_a, scratch_b;
+    for (;;) {
+      const std::uint32_t bi = next_block_row_.fetch_add(1, std::memory_order_relaxed);
+      if (bi >= num_blocks_ || CheckCancel()) return;
+      const Features* fa = Block(bi, scratch_a);
+      for (std::uint32_t bj = bi; bj < num_blocks_; ++bj) {
+        if (CheckCancel()) return;
+        const Features* fb = bj == bi ? fa : Block(bj, scratch_b);
+        const std::uint32_t i0 = bi * block_, i1 = std::min(n_, i0 + block_);
+        const std::uint32_t j0 = bj * block_, j1 = std::min(n_, j0 + block_);
+        std::uint64_t count = 0;
+        for (std::uint32_t i = i0; i < i1; ++i)
+          for (std::uint32_t j = std::max(j0, i + 1); j < j1; ++j) {
+            out_.set(i, j, static_cast<float>(PoseDistance(fa[i - i0], fb[j - j0])));
+            ++count;
+          }
+        if (count) done_.fetch_add(count, std::memory_order_relaxed);
+      }
+    }
+  }
+
+  bool CheckCancel() {
+    if (opt_.cancel && opt_.cancel->load(std::memory_order_relaxed)) cancelled_.store(true, std::memory_order_relaxed);
+    return cancelled() || out_of_memory();
+  }
+
+  /// Features of the frames of block b: the resident ones, or computed into `scratch`.
+  const Features* Block(std::uint32_t b, std::vector<Features>& scratch) {
+    if (resident_) return all_.data() + std::size_t(b) * block_;
+    const std::uint32_t f0 = b * block_, f1 = std::min(n_, f0 + block_);
+    scratch.resize(block_);
+    for (std::uint32_t f = f0; f < f1; ++f) ComputePoseFeaturesInto(ds_.topology, frames_[f], weights_, scratch[f - f0]);
+    return scratch.data();
+  }
+
+  const Dataset& ds_;
+  std::span<const double> weights_;
+  const DistanceMatrixOptions& opt_;
+  DistanceMatrix& out_;
+  std::vector<FrameView> frames_;
+  std::uint32_t n_ = 0;
+  std::uint64_t total_ = 0;
+  std::size_t per_frame_ = 0;
+  bool resident_ = true;
+  std::uint32_t block_ = 1, num_blocks_ = 0;
+  std::vector<Features> all_;
+  std::atomic<std::uint32_t> next_frame_{0}, next_block_row_{0};
+  std::atomic<std::uint64_t> done_{0};
+  std::atomic<bool> cancelled_{false}, out_of_memory_{false};
+};
+
+template <class Scalar>
+StatusOr<DistanceMatrix> Compute(const Dataset& ds, const DistanceMatrixOptions& opt, DistanceMatrixStats* stats) {
+  const Clock::time_point start = Clock::now();
+  std::vector<double> weights;
+  if (opt.weights == AlignmentWeights::kRestVertexArea) weights = VertexAreaWeights(ds.topology, ds.clips[0].frame(0));
+  DistanceMatrix out;
+  try {
+    out = DistanceMatrix(ds.num_frames());
+  } catch (const std::bad_alloc&) {
+    return ResourceExhaustedError("cannot allocate the distance matrix of " + std::to_string(ds.num_frames()) +
+                                  " frames (" + std::to_string(DistanceMatrix::PackedSize(ds.num_frames()) * 4) +
+                                  " bytes)");
+  }
+  MatrixJob<Scalar> job(ds, weights, opt, out);
+  unsigned threads = opt.threads ? opt.threads : std::max(1u, std::thread::hardware_concurrency());
+  job.Plan(threads);
+  threads = std::max(1u, std::min<unsigned>(threads, std::max(1u, job.resident() ? ds.num_frames() : job.num_blocks())));
+  job.Plan(threads);
+
+  const auto tick = [&] {
+    if (opt.progress) opt.progress(job.done(), job.total(), Seconds(start));
+  };
+  double feature_seconds = 0;
+  if (job.resident()) {
+    try {
+      job.AllocateResident();
+    } catch (const std::bad_alloc&) {
+      return ResourceExhaustedError("cannot allocate the pose features (" + std::to_string(job.feature_bytes(threads)) +
+                                    " bytes); lower DistanceMatrixOptions::max_feature_bytes");
+    }
+    RunWorkers(threads, [&] { job.FeatureWorker(); }, tick, opt.progress_interval_s);
+    feature_seconds = Seconds(start);
+  }
+  if (!job.cancelled() && !job.out_of_memory()) RunWorkers(threads, [&] { job.PairWorker(); }, tick, opt.progress_interval_s);
+  if (job.out_of_memory())
+    return ResourceExhaustedError("out of memory computing pose features (" + std::to_string(job.feature_bytes(threads)) +
+                                  " bytes planned); lower DistanceMatrixOptions::max_feature_bytes");
+  if (job.cancelled())
+    return CancelledError("distance matrix cancelled after " + std::to_string(job.done()) + " of " +
+                          std::to_string(job.total()) + " pairs");
+  if (opt.progress) opt.progress(job.total(), job.total(), Seconds(start));
+  if (stats) {
+    stats->threads = threads;
+    stats->pairs = job.total();
+    stats->blocked = !job.resident();
+    stats->block_frames = job.block();
+    stats->feature_bytes = job.feature_bytes(threads);
+    stats->matrix_bytes = out.bytes();
+    stats->feature_seconds = feature_seconds;
+    stats->total_seconds = Seconds(start);
+  }
+  return out;
+}
+
+}  // namespace
+
+StatusOr<DistanceMatrix> ComputeDistanceMatrix(const Dataset& dataset, const DistanceMatrixOptions& options,
+                                               DistanceMatrixStats* stats) {
+  ESSGRAPH_RETURN_IF_ERROR(ValidateDataset(dataset).WithContext("distance matrix"));
+  return options.compact_features ? Compute<float>(dataset, options, stats) : Compute<double>(dataset, options, stats);
+}
+
+}  // namespace essgraph
