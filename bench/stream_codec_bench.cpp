@@ -177,7 +177,7 @@ std::span<const std::uint8_t> Bytes(const v1::Frame& f) {
   return {reinterpret_cast<const std::uint8_t*>(f.draco().data()), f.draco().size()};
 }
 
-codec::CodecStatus Start(codec::FrameStreamDecoder& dec, const v1::Header& h) {
+essgraph::Status Start(codec::FrameStreamDecoder& dec, const v1::Header& h) {
   return dec.Start(static_cast<codec::FrameEncoding>(h.encoding().encoding()), h.vertex_count(), h.grid_step_m());
 }
 
@@ -263,7 +263,7 @@ void BM_StreamEncode(benchmark::State& state) {
         if (!codec::QuantiseToGrid(plan.local[k], step, &q[0]).ok()) return state.SkipWithError("quantise");
         int order = 0;
         const bool second = !f.keyframe() && !prev_key && k >= 2;
-        const codec::CodecStatus st =
+        const essgraph::Status st =
             f.keyframe() ? codec::EncodeKeyframe(q[0], nv, opt, &enc)
                          : codec::EncodeDelta(q[0], q[1], second ? std::span<const std::int32_t>(q[2]) : std::span<const std::int32_t>(),
                                               nv, opt, &enc, &order);
@@ -329,7 +329,7 @@ void BM_KeyframePolicy(benchmark::State& state) {
       if (!codec::QuantiseToGrid(plan.local[k], s.header.grid_step_m(), &q[0]).ok()) return state.SkipWithError("q");
       int order = 0;
       const bool second = !key && !prev_key && k >= 2;
-      const codec::CodecStatus st =
+      const essgraph::Status st =
           key ? codec::EncodeKeyframe(q[0], nv, {}, &enc)
               : codec::EncodeDelta(q[0], q[1], second ? std::span<const std::int32_t>(q[2]) : std::span<const std::int32_t>(), nv,
                                    {}, &enc, &order);

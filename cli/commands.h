@@ -3,7 +3,7 @@
 #include <CLI/CLI.hpp>
 
 #include "essgraph/data/dataset_loader.h"
-#include "essgraph/util/status.h"
+#include "essgraph/base/status.h"
 
 namespace essgraph::cli {
 

@@ -12,7 +12,7 @@
 #include "essgraph/util/file_util.h"
 #include "essgraph/graph/graph_file.h"
 #include "essgraph/graph/graph_load.h"
-#include "progress.h"
+#include "essgraph/base/progress.h"
 
 namespace essgraph::cli {
 namespace {
@@ -179,7 +179,7 @@ void RegisterGraphCommands(CLI::App& app) {
       lo.build = *opt;
       lo.reuse_file = *reuse;
       lo.dataset_source = DatasetSourceSpec(*spec);
-      auto bar = std::make_shared<ProgressBar>("distances");
+      auto bar = std::make_shared<Progress>("distances");
       lo.build.progress = [bar](const std::string& stage, std::uint64_t done, std::uint64_t total, double el) {
         bar->set_label(stage);
         bar->update(done, total, el);
@@ -215,7 +215,7 @@ void RegisterGraphCommands(CLI::App& app) {
     cmd->callback([=] {
       auto ds = LoadDataset(*spec, *load);
       if (!ds.ok()) return Fail(ds.status());
-      auto bar = std::make_shared<ProgressBar>("distances");
+      auto bar = std::make_shared<Progress>("distances");
       opt->progress = [bar](const std::string& stage, std::uint64_t done, std::uint64_t total, double el) {
         bar->set_label(stage);
         bar->update(done, total, el);

@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "essgraph/data/dataset.h"
-#include "essgraph/util/status.h"
+#include "essgraph/base/status.h"
 
 namespace essgraph {
 

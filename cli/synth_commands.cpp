@@ -15,7 +15,7 @@
 #include "essgraph/data/mesh_io.h"
 #include "essgraph/synth/motion_stream.h"
 #include "essgraph/synth/synthesis.h"
-#include "progress.h"
+#include "essgraph/base/progress.h"
 
 namespace essgraph::cli {
 namespace {
@@ -48,7 +48,7 @@ Status LoadInputs(const SynthArgs& a, Dataset& ds, BuiltGraph& g) {
   ESSGRAPH_ASSIGN_OR_RETURN(ds, LoadDataset(a.source, a.load));
   LoadOrBuildOptions opt;
   opt.dataset_source = DatasetSourceSpec(a.source);
-  ProgressBar bar("distances");
+  Progress bar("distances");
   opt.build.progress = [&bar](const std::string& stage, std::uint64_t done, std::uint64_t total, double el) {
     bar.set_label(stage);
     bar.update(done, total, el);
@@ -131,7 +131,7 @@ void RegisterSynthCommands(CLI::App& app) {
     std::vector<bool> blended;
     if (!stream.ok()) return Fail(stream.status());
     const auto t0 = std::chrono::steady_clock::now();
-    ProgressBar bar("frames");
+    Progress bar("frames");
     // Frames are written without an fsync each (3x faster); one syncfs makes them durable before the
     // report, which is written last (durably), so a report always describes frames that are on disk.
     const MeshWriter writer(ds.topology, *fmt);

@@ -43,7 +43,7 @@ target_link_libraries(essgraph_client_health PUBLIC protobuf::libprotobuf gRPC::
 add_library(essgraph_client_common STATIC ${CMAKE_CURRENT_SOURCE_DIR}/client_common.cpp
                                           ${CMAKE_CURRENT_SOURCE_DIR}/constraint_json.cpp)
 target_include_directories(essgraph_client_common PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>)
-target_link_libraries(essgraph_client_common PUBLIC essgraph::proto gRPC::grpc++
+target_link_libraries(essgraph_client_common PUBLIC essgraph::base essgraph::proto gRPC::grpc++
                       PRIVATE nlohmann_json::nlohmann_json essgraph_warnings)
 target_compile_features(essgraph_client_common PUBLIC cxx_std_20)
 

@@ -22,7 +22,7 @@ inline grpc::Status StartDecoder(codec::FrameStreamDecoder& decoder, const essgr
   // A server from before TEMPORAL_GRID may leave it unset: its only encoding was the sequential one.
   const auto encoding = e == essgraph::v1::FRAME_ENCODING_UNSPECIFIED ? codec::FrameEncoding::kSequentialPointCloud
                                                                       : static_cast<codec::FrameEncoding>(e);
-  const codec::CodecStatus st = decoder.Start(encoding, header.vertex_count(), header.grid_step_m());
+  const essgraph::Status st = decoder.Start(encoding, header.vertex_count(), header.grid_step_m());
   if (!st.ok()) return DataLoss("header: " + st.message());
   return grpc::Status::OK;
 }
@@ -32,7 +32,7 @@ inline grpc::Status StartDecoder(codec::FrameStreamDecoder& decoder, const essgr
 inline grpc::Status DecodeFrame(codec::FrameStreamDecoder& decoder, const essgraph::v1::Frame& frame,
                                 std::vector<float>* xyz) {
   const std::string& d = frame.draco();
-  const codec::CodecStatus st = decoder.Decode(std::span(reinterpret_cast<const std::uint8_t*>(d.data()), d.size()),
+  const essgraph::Status st = decoder.Decode(std::span(reinterpret_cast<const std::uint8_t*>(d.data()), d.size()),
                                                frame.keyframe(), frame.delta_order(), xyz);
   if (!st.ok()) return DataLoss("frame " + std::to_string(frame.index()) + ": " + st.message());
   return grpc::Status::OK;

@@ -12,7 +12,7 @@
 #include "essgraph/v1/essgraph.grpc.pb.h"
 #include "frame_decode.h"
 #include "frame_output.h"
-#include "progress.h"
+#include "essgraph/base/progress.h"
 #include "synth_report.h"
 
 namespace essgraph::client {
@@ -21,6 +21,12 @@ namespace {
 namespace fs = std::filesystem;
 namespace v1 = essgraph::v1;
 using Clock = std::chrono::steady_clock;
+
+std::string MegabytesText(std::uint64_t bytes) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.1f MB", double(bytes) / 1e6);
+  return buf;
+}
 
 /// Bounds what a broken header can make the decoder allocate per frame (12 bytes per vertex).
 constexpr std::uint32_t kMaxVertices = 1u << 25;
@@ -97,7 +103,7 @@ class FrameSink {
     out_.stream.bytes_received += msg.ByteSizeLong();
     out_.stream.draco_bytes += f.draco().size();
     ++out_.stream.frames_received;
-    progress_.update(received(), out_.header.frame_count(), out_.stream.bytes_received);
+    progress_.update(received(), out_.header.frame_count(), -1, MegabytesText(out_.stream.bytes_received));
     return grpc::Status::OK;
   }
 
@@ -152,7 +158,7 @@ class FrameSink {
   int bits_ = codec::kDefaultQuantisationBits;
   codec::FrameStreamDecoder decoder_;
   std::vector<float> xyz_;
-  StreamProgress progress_;
+  Progress progress_;
 };
 
 /// Reads the whole stream into `sink`. On a client-side error the call is cancelled at once (the server

@@ -1,9 +1,16 @@
 # essgraph::core: the method, one folder per pipeline stage (data -> metric -> graph -> synth, with util
 # beneath them). Eigen and OpenMesh only; no gRPC, Protobuf, Draco or image code here.
+# essgraph::base: the header-only vocabulary beneath everything (Status), shared by core, the frame codec,
+# the server and the thin clients, which must not link core.
+add_library(essgraph_base INTERFACE)
+add_library(essgraph::base ALIAS essgraph_base)
+target_include_directories(essgraph_base INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/base/include)
+target_compile_features(essgraph_base INTERFACE cxx_std_20)
+
 add_library(essgraph_core STATIC
-  src/util/status.cpp
   src/util/file_util.cpp
   src/util/chunk_file.cpp
+  src/util/parallel.cpp
   src/data/dataset.cpp
   src/data/mesh_io.cpp
   src/data/dataset_loader.cpp
@@ -34,7 +41,7 @@ add_library(essgraph::core ALIAS essgraph_core)
 target_include_directories(essgraph_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                          PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(essgraph_core
-  PUBLIC Eigen3::Eigen Threads::Threads
+  PUBLIC essgraph::base Eigen3::Eigen Threads::Threads
   PRIVATE OpenMeshCore nlohmann_json::nlohmann_json essgraph_warnings)
 target_compile_definitions(essgraph_core PRIVATE _USE_MATH_DEFINES)
 set_target_properties(essgraph_core PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -1,5 +1,6 @@
 # The service's wire contract (essgraph::proto: generated Protobuf + gRPC C++) and the Draco frame codec
-# (essgraph::codec: depends on Draco only, so the thin client can use it without core or protobuf).
+# (essgraph::codec: depends on Draco and the header-only essgraph::base only, so the thin client can use it
+# without core or protobuf).
 # How these packages are found on Debian bookworm: ../../shared/TOOLCHAIN.md.
 
 # GLOBAL: the imported targets (protobuf::libprotobuf, protobuf::protoc, gRPC::grpc++,
@@ -35,6 +36,6 @@ set_target_properties(essgraph_proto PROPERTIES POSITION_INDEPENDENT_CODE ON)
 add_library(essgraph_codec STATIC ${CMAKE_CURRENT_SOURCE_DIR}/codec/frame_codec.cpp)
 add_library(essgraph::codec ALIAS essgraph_codec)
 target_include_directories(essgraph_codec PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>)
-target_link_libraries(essgraph_codec PRIVATE draco::draco essgraph_warnings)
+target_link_libraries(essgraph_codec PUBLIC essgraph::base PRIVATE draco::draco essgraph_warnings)
 target_compile_features(essgraph_codec PUBLIC cxx_std_20)
 set_target_properties(essgraph_codec PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -78,14 +78,10 @@ void PlanCache::Put(const std::string& key, std::shared_ptr<const Plan> plan) {
 
 namespace {
 
-Status FromCodec(const codec::CodecStatus& s) {
-  return {static_cast<StatusCode>(static_cast<int>(s.code())), s.message()};
-}
-
 std::span<const float> Span(const FramePositions& p) { return {p.data(), static_cast<std::size_t>(p.size())}; }
 
-StatusOr<CachedFrame> Encoded(const codec::CodecStatus& st, const codec::EncodedFrame& enc, int order = 0) {
-  if (!st.ok()) return FromCodec(st);
+StatusOr<CachedFrame> Encoded(const essgraph::Status& st, const codec::EncodedFrame& enc, int order = 0) {
+  if (!st.ok()) return st;
   return CachedFrame{std::string(enc.bytes.begin(), enc.bytes.end()), static_cast<std::uint32_t>(order)};
 }
 
@@ -391,7 +387,7 @@ Status SynthSession::EncodeSequential(const LocalFrame& f, v1::Frame* out) {
     codec::EncodeOptions o;
     o.quantization_bits = bits_;
     codec::EncodedFrame enc;
-    const codec::CodecStatus st = codec::EncodePositions(Span(local), static_cast<std::uint32_t>(local.rows()), o, &enc);
+    const essgraph::Status st = codec::EncodePositions(Span(local), static_cast<std::uint32_t>(local.rows()), o, &enc);
     return Encoded(st, enc);
   }));
   out->set_draco(frame->draco);
@@ -401,7 +397,7 @@ Status SynthSession::EncodeSequential(const LocalFrame& f, v1::Frame* out) {
 Status SynthSession::Grid(LocalFrame& f) const {
   if (f.has_grid) return Status::Ok();
   ESSGRAPH_ASSIGN_OR_RETURN(FramePositions local, Positions(f));
-  if (codec::CodecStatus st = codec::QuantiseToGrid(Span(local), grid_step_, &f.grid); !st.ok()) return FromCodec(st);
+  if (essgraph::Status st = codec::QuantiseToGrid(Span(local), grid_step_, &f.grid); !st.ok()) return st;
   f.has_grid = true;
   return Status::Ok();
 }
@@ -431,7 +427,7 @@ Status SynthSession::EncodeTemporal(LocalFrame f, std::uint32_t index, v1::Frame
     ESSGRAPH_RETURN_IF_ERROR(Grid(history_[0]));
     if (second) ESSGRAPH_RETURN_IF_ERROR(Grid(history_[1]));
     int order = 1;
-    const codec::CodecStatus st = codec::EncodeDelta(
+    const essgraph::Status st = codec::EncodeDelta(
         f.grid, history_[0].grid, second ? std::span<const std::int32_t>(history_[1].grid) : std::span<const std::int32_t>(),
         nv, {}, &enc, &order);
     return Encoded(st, enc, order);

@@ -14,7 +14,7 @@
 #include <vector>
 
 #include "essgraph/synth/motion_stream.h"
-#include "essgraph/util/status.h"
+#include "essgraph/base/status.h"
 #include "essgraph/v1/essgraph.pb.h"
 #include "registry.h"
 

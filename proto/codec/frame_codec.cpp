@@ -20,14 +20,14 @@
 namespace essgraph::codec {
 namespace {
 
-CodecStatus InvalidArgument(std::string m) { return {CodecCode::kInvalidArgument, std::move(m)}; }
-CodecStatus DataLoss(std::string m) { return {CodecCode::kDataLoss, std::move(m)}; }
-CodecStatus Internal(std::string m) { return {CodecCode::kInternal, std::move(m)}; }
+Status InvalidArgument(std::string m) { return {StatusCode::kInvalidArgument, std::move(m)}; }
+Status DataLoss(std::string m) { return {StatusCode::kDataLoss, std::move(m)}; }
+Status Internal(std::string m) { return {StatusCode::kInternal, std::move(m)}; }
 
 constexpr std::size_t kDracoHeaderSize = 11;  // "DRACO", major, minor, type, method, u16 flags
 
 // `what`: "positions hold N floats" / "grid positions hold N ints".
-CodecStatus CheckCountAndSpeed(std::size_t values, const char* what, const char* unit, std::uint32_t num_vertices,
+Status CheckCountAndSpeed(std::size_t values, const char* what, const char* unit, std::uint32_t num_vertices,
                                const EncodeOptions& options) {
   if (num_vertices == 0) return InvalidArgument("frame has no vertices");
   if (values != std::size_t(num_vertices) * 3)
@@ -37,11 +37,11 @@ CodecStatus CheckCountAndSpeed(std::size_t values, const char* what, const char*
   if (options.encoding_speed < 0 || options.encoding_speed > 10 || options.decoding_speed < 0 ||
       options.decoding_speed > 10)
     return InvalidArgument("encoding/decoding speed outside [0, 10]");
-  return CodecStatus::Ok();
+  return Status::Ok();
 }
 
-CodecStatus CheckPositions(std::span<const float> xyz, std::uint32_t num_vertices, const EncodeOptions& options) {
-  if (CodecStatus st = CheckCountAndSpeed(xyz.size(), "positions", "floats", num_vertices, options); !st.ok()) return st;
+Status CheckPositions(std::span<const float> xyz, std::uint32_t num_vertices, const EncodeOptions& options) {
+  if (Status st = CheckCountAndSpeed(xyz.size(), "positions", "floats", num_vertices, options); !st.ok()) return st;
   if (options.quantization_bits < kMinQuantisationBits || options.quantization_bits > kMaxQuantisationBits)
     return InvalidArgument("quantization_bits " + std::to_string(options.quantization_bits) + " outside [" +
                            std::to_string(kMinQuantisationBits) + ", " + std::to_string(kMaxQuantisationBits) + "]");
@@ -49,7 +49,7 @@ CodecStatus CheckPositions(std::span<const float> xyz, std::uint32_t num_vertice
     if (!std::isfinite(xyz[i]))
       return InvalidArgument("vertex " + std::to_string(i / 3) + " has a non-finite coordinate");
   }
-  return CodecStatus::Ok();
+  return Status::Ok();
 }
 
 // Sets the point count and adds one 3-component attribute of 4-byte values with identity mapping,
@@ -78,7 +78,7 @@ void CopyOut(const draco::EncoderBuffer& buffer, EncodedFrame* out) {
 // Encodes `pc` (one attribute of `type`) as an order-preserving point cloud: sequential encoding,
 // difference prediction along vertex order, and Draco's quantisation when `quantization_bits` > 0
 // (float positions; 0 for integer values, which Draco then codes losslessly).
-CodecStatus EncodeSequentialPointCloud(const draco::PointCloud& pc, draco::GeometryAttribute::Type type,
+Status EncodeSequentialPointCloud(const draco::PointCloud& pc, draco::GeometryAttribute::Type type,
                                        int quantization_bits, const EncodeOptions& options, const char* what,
                                        EncodedFrame* out) {
   draco::Encoder encoder;
@@ -93,11 +93,11 @@ CodecStatus EncodeSequentialPointCloud(const draco::PointCloud& pc, draco::Geome
   if (draco::Status st = encoder.EncodePointCloudToBuffer(pc, &buffer); !st.ok())
     return Internal(std::string("draco ") + what + " encode: " + st.error_msg());
   CopyOut(buffer, out);
-  return CodecStatus::Ok();
+  return Status::Ok();
 }
 
 // Copies a decoded POSITION attribute (float32 or convertible, 3 components) point by point.
-CodecStatus ExtractPositions(const draco::PointCloud& pc, std::vector<float>* xyz) {
+Status ExtractPositions(const draco::PointCloud& pc, std::vector<float>* xyz) {
   const draco::PointAttribute* att = pc.GetNamedAttribute(draco::GeometryAttribute::POSITION);
   if (att == nullptr) return DataLoss("stream has no POSITION attribute");
   if (att->num_components() != 3)
@@ -124,15 +124,15 @@ CodecStatus ExtractPositions(const draco::PointCloud& pc, std::vector<float>* xy
   for (std::size_t i = 0; i < xyz->size(); ++i) {
     if (!std::isfinite(dst[i])) return DataLoss("decoded vertex " + std::to_string(i / 3) + " is not finite");
   }
-  return CodecStatus::Ok();
+  return Status::Ok();
 }
 
 // The checks both order-preserving decoders make on the 11-byte header and the point count before
 // Draco sees the bytes (so that a corrupt count never sizes an allocation).
-CodecStatus CheckSequentialPointCloud(std::span<const std::uint8_t> bytes, std::uint32_t expected_vertices) {
+Status CheckSequentialPointCloud(std::span<const std::uint8_t> bytes, std::uint32_t expected_vertices) {
   if (expected_vertices == 0) return InvalidArgument("expected vertex count is 0");
   StreamInfo info;
-  if (CodecStatus st = InspectStream(bytes, &info); !st.ok()) return st;
+  if (Status st = InspectStream(bytes, &info); !st.ok()) return st;
   if (info.is_mesh)
     return DataLoss("frame is a Draco mesh (edgebreaker): its vertex order is not the topology's, cannot decode "
                     "to positions");
@@ -149,13 +149,13 @@ CodecStatus CheckSequentialPointCloud(std::span<const std::uint8_t> bytes, std::
   if (info.num_points != std::int64_t(expected_vertices))
     return DataLoss("frame has " + std::to_string(info.num_points) + " vertices, the topology has " +
                     std::to_string(expected_vertices));
-  return CodecStatus::Ok();
+  return Status::Ok();
 }
 
 // Decodes a checked sequential point cloud with exactly one attribute and `expected_vertices` points.
-CodecStatus DecodeCheckedPointCloud(std::span<const std::uint8_t> bytes, std::uint32_t expected_vertices,
+Status DecodeCheckedPointCloud(std::span<const std::uint8_t> bytes, std::uint32_t expected_vertices,
                                     std::unique_ptr<draco::PointCloud>* out) {
-  if (CodecStatus st = CheckSequentialPointCloud(bytes, expected_vertices); !st.ok()) return st;
+  if (Status st = CheckSequentialPointCloud(bytes, expected_vertices); !st.ok()) return st;
   draco::DecoderBuffer buffer;
   buffer.Init(reinterpret_cast<const char*>(bytes.data()), bytes.size());
   draco::Decoder decoder;
@@ -174,33 +174,33 @@ CodecStatus DecodeCheckedPointCloud(std::span<const std::uint8_t> bytes, std::ui
   if (pc->num_attributes() != 1)
     return DataLoss("frame has " + std::to_string(pc->num_attributes()) + " attributes, expected one");
   *out = std::move(pc);
-  return CodecStatus::Ok();
+  return Status::Ok();
 }
 
 // ----- temporal grid helpers -----
 
-CodecStatus CheckGrid(std::span<const std::int32_t> q, const char* what) {
+Status CheckGrid(std::span<const std::int32_t> q, const char* what) {
   for (std::size_t i = 0; i < q.size(); ++i) {
     if (q[i] > kMaxGridValue || q[i] < -kMaxGridValue)
       return InvalidArgument(std::string(what) + ": vertex " + std::to_string(i / 3) + " has grid value " +
                              std::to_string(q[i]) + ", beyond +-" + std::to_string(kMaxGridValue));
   }
-  return CodecStatus::Ok();
+  return Status::Ok();
 }
 
 // Encodes int32 values (num_vertices x 3) losslessly: sequential point cloud, one GENERIC INT32
 // attribute, difference prediction along vertex order (Draco then entropy-codes the corrections).
-CodecStatus EncodeInt32Cloud(std::span<const std::int32_t> values, std::uint32_t num_vertices,
+Status EncodeInt32Cloud(std::span<const std::int32_t> values, std::uint32_t num_vertices,
                              const EncodeOptions& options, EncodedFrame* out) {
   draco::PointCloud pc;
   AddXyzAttribute(draco::GeometryAttribute::GENERIC, draco::DT_INT32, values, num_vertices, &pc);
   return EncodeSequentialPointCloud(pc, draco::GeometryAttribute::GENERIC, 0, options, "grid", out);
 }
 
-CodecStatus DecodeInt32Cloud(std::span<const std::uint8_t> bytes, std::uint32_t expected_vertices,
+Status DecodeInt32Cloud(std::span<const std::uint8_t> bytes, std::uint32_t expected_vertices,
                              std::vector<std::int32_t>* values) {
   std::unique_ptr<draco::PointCloud> pc;
-  if (CodecStatus st = DecodeCheckedPointCloud(bytes, expected_vertices, &pc); !st.ok()) return st;
+  if (Status st = DecodeCheckedPointCloud(bytes, expected_vertices, &pc); !st.ok()) return st;
   const draco::PointAttribute* att = pc->attribute(0);
   if (att == nullptr || att->attribute_type() != draco::GeometryAttribute::GENERIC)
     return DataLoss("frame is not a grid frame (its attribute is not GENERIC; float positions?)");
@@ -222,7 +222,7 @@ CodecStatus DecodeInt32Cloud(std::span<const std::uint8_t> bytes, std::uint32_t 
         return DataLoss("grid values cannot be read as int32");
     }
   }
-  return CodecStatus::Ok();
+  return Status::Ok();
 }
 
 // r = q - prev1 (order 1) or q - 2 prev1 + prev2 (order 2). Inputs are within kMaxGridValue, so
@@ -239,30 +239,19 @@ void Residual(int order, std::span<const std::int32_t> q, std::span<const std::i
 
 }  // namespace
 
-std::string CodecStatus::ToString() const {
-  const char* name = "UNKNOWN";
-  switch (code_) {
-    case CodecCode::kOk: return "OK";
-    case CodecCode::kInvalidArgument: name = "INVALID_ARGUMENT"; break;
-    case CodecCode::kInternal: name = "INTERNAL"; break;
-    case CodecCode::kDataLoss: name = "DATA_LOSS"; break;
-  }
-  return std::string(name) + ": " + message_;
-}
-
-CodecStatus EncodePositions(std::span<const float> xyz, std::uint32_t num_vertices, const EncodeOptions& options,
+Status EncodePositions(std::span<const float> xyz, std::uint32_t num_vertices, const EncodeOptions& options,
                             EncodedFrame* out) {
-  if (CodecStatus st = CheckPositions(xyz, num_vertices, options); !st.ok()) return st;
+  if (Status st = CheckPositions(xyz, num_vertices, options); !st.ok()) return st;
   draco::PointCloud pc;
   AddPositions(xyz, num_vertices, &pc);
   return EncodeSequentialPointCloud(pc, draco::GeometryAttribute::POSITION, options.quantization_bits, options,
                                     "point-cloud", out);
 }
 
-CodecStatus EncodeMeshEdgebreaker(std::span<const float> xyz, std::uint32_t num_vertices,
+Status EncodeMeshEdgebreaker(std::span<const float> xyz, std::uint32_t num_vertices,
                                   std::span<const std::uint32_t> triangles, const EncodeOptions& options,
                                   EncodedFrame* out) {
-  if (CodecStatus st = CheckPositions(xyz, num_vertices, options); !st.ok()) return st;
+  if (Status st = CheckPositions(xyz, num_vertices, options); !st.ok()) return st;
   if (triangles.empty() || triangles.size() % 3 != 0)
     return InvalidArgument("triangles hold " + std::to_string(triangles.size()) +
                            " indices, expected a positive multiple of 3");
@@ -287,10 +276,10 @@ CodecStatus EncodeMeshEdgebreaker(std::span<const float> xyz, std::uint32_t num_
   if (draco::Status st = encoder.EncodeMeshToBuffer(mesh, &buffer); !st.ok())
     return Internal(std::string("draco edgebreaker encode: ") + st.error_msg());
   CopyOut(buffer, out);
-  return CodecStatus::Ok();
+  return Status::Ok();
 }
 
-CodecStatus InspectStream(std::span<const std::uint8_t> bytes, StreamInfo* info) {
+Status InspectStream(std::span<const std::uint8_t> bytes, StreamInfo* info) {
   if (bytes.empty()) return DataLoss("empty frame bytes");
   if (bytes.size() < kDracoHeaderSize)
     return DataLoss("frame bytes truncated: " + std::to_string(bytes.size()) + " bytes, a Draco header needs " +
@@ -318,20 +307,20 @@ CodecStatus InspectStream(std::span<const std::uint8_t> bytes, StreamInfo* info)
     return DataLoss("Draco stream of unknown geometry type " + std::to_string(type));
   }
   *info = r;
-  return CodecStatus::Ok();
+  return Status::Ok();
 }
 
-CodecStatus DecodePositions(std::span<const std::uint8_t> bytes, std::uint32_t expected_vertices,
+Status DecodePositions(std::span<const std::uint8_t> bytes, std::uint32_t expected_vertices,
                             std::vector<float>* xyz) {
   std::unique_ptr<draco::PointCloud> pc;
-  if (CodecStatus st = DecodeCheckedPointCloud(bytes, expected_vertices, &pc); !st.ok()) return st;
+  if (Status st = DecodeCheckedPointCloud(bytes, expected_vertices, &pc); !st.ok()) return st;
   return ExtractPositions(*pc, xyz);
 }
 
-CodecStatus DecodeMeshUnordered(std::span<const std::uint8_t> bytes, std::vector<float>* xyz,
+Status DecodeMeshUnordered(std::span<const std::uint8_t> bytes, std::vector<float>* xyz,
                                 std::vector<std::uint32_t>* triangles) {
   StreamInfo info;
-  if (CodecStatus st = InspectStream(bytes, &info); !st.ok()) return st;
+  if (Status st = InspectStream(bytes, &info); !st.ok()) return st;
   draco::DecoderBuffer buffer;
   buffer.Init(reinterpret_cast<const char*>(bytes.data()), bytes.size());
   draco::Decoder decoder;
@@ -349,7 +338,7 @@ CodecStatus DecodeMeshUnordered(std::span<const std::uint8_t> bytes, std::vector
   } catch (const std::exception& e) {
     return DataLoss(std::string("corrupt Draco stream: ") + e.what());
   }
-  if (CodecStatus st = ExtractPositions(*mesh, xyz); !st.ok()) return st;
+  if (Status st = ExtractPositions(*mesh, xyz); !st.ok()) return st;
   triangles->resize(std::size_t(mesh->num_faces()) * 3);
   for (draco::FaceIndex f(0); f < mesh->num_faces(); ++f) {
     const auto& face = mesh->face(f);
@@ -358,7 +347,7 @@ CodecStatus DecodeMeshUnordered(std::span<const std::uint8_t> bytes, std::vector
       (*triangles)[std::size_t(f.value()) * 3 + k] = face[k].value();
     }
   }
-  return CodecStatus::Ok();
+  return Status::Ok();
 }
 
 double QuantisationRange(std::span<const float> xyz) {
@@ -382,7 +371,7 @@ double MaxQuantisationError(double range, int bits) { return std::ldexp(range, -
 
 double GridStep(double extent_m, int bits) { return extent_m > 0 ? std::ldexp(extent_m, -bits) : 0.0; }
 
-CodecStatus QuantiseToGrid(std::span<const float> xyz, double step, std::vector<std::int32_t>* q) {
+Status QuantiseToGrid(std::span<const float> xyz, double step, std::vector<std::int32_t>* q) {
   if (!(step > 0) || !std::isfinite(step)) return InvalidArgument("grid step " + std::to_string(step) + " is not positive");
   const double inv = 1.0 / step;
   q->resize(xyz.size());
@@ -394,7 +383,7 @@ CodecStatus QuantiseToGrid(std::span<const float> xyz, double step, std::vector<
                              std::to_string(step) + " m)");
     (*q)[i] = static_cast<std::int32_t>(v);
   }
-  return CodecStatus::Ok();
+  return Status::Ok();
 }
 
 void DequantiseGrid(std::span<const std::int32_t> q, double step, std::vector<float>* xyz) {
@@ -402,46 +391,46 @@ void DequantiseGrid(std::span<const std::int32_t> q, double step, std::vector<fl
   for (std::size_t i = 0; i < q.size(); ++i) (*xyz)[i] = static_cast<float>(double(q[i]) * step);
 }
 
-CodecStatus EncodeKeyframe(std::span<const std::int32_t> q, std::uint32_t num_vertices, const EncodeOptions& options,
+Status EncodeKeyframe(std::span<const std::int32_t> q, std::uint32_t num_vertices, const EncodeOptions& options,
                            EncodedFrame* out) {
-  if (CodecStatus st = CheckCountAndSpeed(q.size(), "grid positions", "ints", num_vertices, options); !st.ok()) return st;
-  if (CodecStatus st = CheckGrid(q, "keyframe"); !st.ok()) return st;
+  if (Status st = CheckCountAndSpeed(q.size(), "grid positions", "ints", num_vertices, options); !st.ok()) return st;
+  if (Status st = CheckGrid(q, "keyframe"); !st.ok()) return st;
   return EncodeInt32Cloud(q, num_vertices, options, out);
 }
 
-CodecStatus EncodeDelta(std::span<const std::int32_t> q, std::span<const std::int32_t> prev1,
+Status EncodeDelta(std::span<const std::int32_t> q, std::span<const std::int32_t> prev1,
                         std::span<const std::int32_t> prev2, std::uint32_t num_vertices, const EncodeOptions& options,
                         EncodedFrame* out, int* order) {
-  if (CodecStatus st = CheckCountAndSpeed(q.size(), "grid positions", "ints", num_vertices, options); !st.ok()) return st;
+  if (Status st = CheckCountAndSpeed(q.size(), "grid positions", "ints", num_vertices, options); !st.ok()) return st;
   if (prev1.size() != q.size() || (!prev2.empty() && prev2.size() != q.size()))
     return InvalidArgument("previous grids hold " + std::to_string(prev1.size()) + " / " + std::to_string(prev2.size()) +
                            " values, expected " + std::to_string(q.size()));
-  if (CodecStatus st = CheckGrid(q, "delta frame"); !st.ok()) return st;
-  if (CodecStatus st = CheckGrid(prev1, "previous frame"); !st.ok()) return st;
-  if (CodecStatus st = CheckGrid(prev2, "frame before the previous"); !st.ok()) return st;
+  if (Status st = CheckGrid(q, "delta frame"); !st.ok()) return st;
+  if (Status st = CheckGrid(prev1, "previous frame"); !st.ok()) return st;
+  if (Status st = CheckGrid(prev2, "frame before the previous"); !st.ok()) return st;
   std::vector<std::int32_t> r;
   Residual(1, q, prev1, prev2, &r);
-  if (CodecStatus st = EncodeInt32Cloud(r, num_vertices, options, out); !st.ok()) return st;
+  if (Status st = EncodeInt32Cloud(r, num_vertices, options, out); !st.ok()) return st;
   *order = 1;
-  if (prev2.empty()) return CodecStatus::Ok();
+  if (prev2.empty()) return Status::Ok();
   Residual(2, q, prev1, prev2, &r);
   EncodedFrame second;
-  if (CodecStatus st = EncodeInt32Cloud(r, num_vertices, options, &second); !st.ok()) return st;
+  if (Status st = EncodeInt32Cloud(r, num_vertices, options, &second); !st.ok()) return st;
   if (second.bytes.size() < out->bytes.size()) {
     out->bytes.swap(second.bytes);
     *order = 2;
   }
-  return CodecStatus::Ok();
+  return Status::Ok();
 }
 
-CodecStatus DecodeKeyframe(std::span<const std::uint8_t> bytes, std::uint32_t expected_vertices,
+Status DecodeKeyframe(std::span<const std::uint8_t> bytes, std::uint32_t expected_vertices,
                            std::vector<std::int32_t>* q) {
-  if (CodecStatus st = DecodeInt32Cloud(bytes, expected_vertices, q); !st.ok()) return st;
-  if (CodecStatus st = CheckGrid(*q, "decoded keyframe"); !st.ok()) return DataLoss(st.message());
-  return CodecStatus::Ok();
+  if (Status st = DecodeInt32Cloud(bytes, expected_vertices, q); !st.ok()) return st;
+  if (Status st = CheckGrid(*q, "decoded keyframe"); !st.ok()) return DataLoss(st.message());
+  return Status::Ok();
 }
 
-CodecStatus DecodeDelta(std::span<const std::uint8_t> bytes, std::uint32_t expected_vertices, int order,
+Status DecodeDelta(std::span<const std::uint8_t> bytes, std::uint32_t expected_vertices, int order,
                         std::span<const std::int32_t> prev1, std::span<const std::int32_t> prev2,
                         std::vector<std::int32_t>* q) {
   if (order != 1 && order != 2) return DataLoss("delta frame of order " + std::to_string(order) + " (1 or 2 expected)");
@@ -450,7 +439,7 @@ CodecStatus DecodeDelta(std::span<const std::uint8_t> bytes, std::uint32_t expec
     return DataLoss("delta frame of order " + std::to_string(order) + " without " + (order == 2 ? "two" : "a") +
                     " previous frame" + (order == 2 ? "s" : "") + " of " + std::to_string(expected_vertices) +
                     " vertices");
-  if (CodecStatus st = DecodeInt32Cloud(bytes, expected_vertices, q); !st.ok()) return st;
+  if (Status st = DecodeInt32Cloud(bytes, expected_vertices, q); !st.ok()) return st;
   std::int32_t* v = q->data();
   for (std::size_t i = 0; i < n3; ++i) {
     const std::int64_t x = order == 1 ? std::int64_t(v[i]) + prev1[i]
@@ -460,10 +449,10 @@ CodecStatus DecodeDelta(std::span<const std::uint8_t> bytes, std::uint32_t expec
                       std::to_string(x) + ")");
     v[i] = static_cast<std::int32_t>(x);
   }
-  return CodecStatus::Ok();
+  return Status::Ok();
 }
 
-CodecStatus FrameStreamDecoder::Start(FrameEncoding encoding, std::uint32_t num_vertices, double grid_step_m) {
+Status FrameStreamDecoder::Start(FrameEncoding encoding, std::uint32_t num_vertices, double grid_step_m) {
   started_ = false;
   have_ = 0;
   last_range_ = 0;
@@ -480,18 +469,18 @@ CodecStatus FrameStreamDecoder::Start(FrameEncoding encoding, std::uint32_t num_
   num_vertices_ = num_vertices;
   step_ = grid_step_m;
   started_ = true;
-  return CodecStatus::Ok();
+  return Status::Ok();
 }
 
-CodecStatus FrameStreamDecoder::Decode(std::span<const std::uint8_t> bytes, bool keyframe, std::uint32_t delta_order,
+Status FrameStreamDecoder::Decode(std::span<const std::uint8_t> bytes, bool keyframe, std::uint32_t delta_order,
                                        std::vector<float>* xyz) {
   if (!started_) return InvalidArgument("FrameStreamDecoder::Decode before Start");
   if (encoding_ == FrameEncoding::kSequentialPointCloud) {
-    if (CodecStatus st = DecodePositions(bytes, num_vertices_, xyz); !st.ok()) return st;
+    if (Status st = DecodePositions(bytes, num_vertices_, xyz); !st.ok()) return st;
     last_range_ = QuantisationRange(*xyz);
-    return CodecStatus::Ok();
+    return Status::Ok();
   }
-  CodecStatus st;
+  Status st;
   if (keyframe) {
     st = DecodeKeyframe(bytes, num_vertices_, &scratch_);
   } else {
@@ -513,7 +502,7 @@ CodecStatus FrameStreamDecoder::Decode(std::span<const std::uint8_t> bytes, bool
   last_[0].swap(scratch_);
   have_ = std::min(have_ + 1, 2);
   DequantiseGrid(last_[0], step_, xyz);
-  return CodecStatus::Ok();
+  return Status::Ok();
 }
 
 double FrameStreamDecoder::ErrorBound(int bits) const {

@@ -34,14 +34,9 @@
 //
 // Thread safety: every function is re-entrant; nothing is shared between calls.
 //
-// Measured (bench/codec_bench, 2 vCPU EPYC): sequential point cloud at 14 bits, 30-34 bits per vertex
-// (2.9-3.2x smaller than float32), encode 0.3 ms / decode 0.18 ms at 4k vertices, 0.7 / 0.43 ms at 10k.
-// Temporal grid (bench/stream_codec_bench, a real 214-frame stream of the built-in character): 18.3
-// bits per vertex at 14 bits (5.1x with the header amortised), max error 0.054 mm; decode 0.22 ms
-// per frame, encode 2.4 ms per keyframe and 0.4 ms per delta (BENCHMARKS.md "Frame codec").
-// The glibc mallopt trick of TOOLCHAIN.md (raising M_MMAP_THRESHOLD / M_TRIM_THRESHOLD) made no
-// measurable difference at these sizes (ESSGRAPH_BENCH_MALLOPT=1, within +-3%), so the codec does not
-// call it; a process encoding much larger frames should re-measure.
+// Sizes and times: BENCHMARKS.md, "Frame codec" (bench/codec_bench for single frames, bench/stream_codec_bench
+// for the temporal grid over a real stream). glibc's mallopt thresholds (TOOLCHAIN.md) make no measurable
+// difference at these frame sizes (ESSGRAPH_BENCH_MALLOPT=1 in the benchmark), so the codec does not set them.
 #pragma once
 
 #include <cstdint>
@@ -50,32 +45,13 @@
 #include <utility>
 #include <vector>
 
+#include "essgraph/base/status.h"
+
 namespace essgraph::codec {
 
-/// Error codes use gRPC's numbers (as essgraph::StatusCode does), so callers can map them directly.
-enum class CodecCode : int {
-  kOk = 0,
-  kInvalidArgument = 3,  ///< bad input to an encoder / bad expectation (vertex count 0, bits out of range, NaN)
-  kInternal = 13,        ///< Draco failed to encode valid input (a bug)
-  kDataLoss = 15,        ///< the bytes are not a valid stream of the expected kind / size
-};
-
-/// A small status, local to the codec (the codec must not depend on core).
-class [[nodiscard]] CodecStatus {
- public:
-  CodecStatus() = default;
-  CodecStatus(CodecCode code, std::string message) : code_(code), message_(std::move(message)) {}
-  static CodecStatus Ok() { return {}; }
-  bool ok() const { return code_ == CodecCode::kOk; }
-  CodecCode code() const { return code_; }
-  const std::string& message() const { return message_; }
-  /// "DATA_LOSS: message", or "OK".
-  std::string ToString() const;
-
- private:
-  CodecCode code_ = CodecCode::kOk;
-  std::string message_;
-};
+// Errors are essgraph::Status (essgraph/base/status.h): INVALID_ARGUMENT for bad input to an encoder or a
+// bad expectation, INTERNAL when Draco fails to encode valid input (a bug), DATA_LOSS when the bytes are
+// not a valid stream of the expected kind or size.
 
 enum class FrameEncoding : int {
   kSequentialPointCloud = 1,  ///< order-preserving; matches essgraph.v1 FRAME_ENCODING_SEQUENTIAL_POINT_CLOUD
@@ -102,12 +78,12 @@ struct EncodedFrame {
 /// Encodes `num_vertices` positions (`xyz`: num_vertices * 3 floats, row-major x, y, z) as an
 /// order-preserving Draco point cloud. INVALID_ARGUMENT for 0 vertices, a size mismatch, a non-finite
 /// coordinate or bits out of range. `out` is overwritten (its capacity is reused).
-CodecStatus EncodePositions(std::span<const float> xyz, std::uint32_t num_vertices, const EncodeOptions& options,
+Status EncodePositions(std::span<const float> xyz, std::uint32_t num_vertices, const EncodeOptions& options,
                             EncodedFrame* out);
 
 /// Encodes positions plus triangles (`triangles`: 3 vertex indices each) as a Draco edgebreaker mesh.
 /// Comparison only: see the file comment (vertex order is lost).
-CodecStatus EncodeMeshEdgebreaker(std::span<const float> xyz, std::uint32_t num_vertices,
+Status EncodeMeshEdgebreaker(std::span<const float> xyz, std::uint32_t num_vertices,
                                   std::span<const std::uint32_t> triangles, const EncodeOptions& options,
                                   EncodedFrame* out);
 
@@ -117,7 +93,7 @@ CodecStatus EncodeMeshEdgebreaker(std::span<const float> xyz, std::uint32_t num_
 /// kd-tree point cloud; see InspectStream), a stream without a 3-component
 /// position attribute, a vertex count other than expected, or non-finite decoded values. Never crashes
 /// on any input (fuzzed in tests/codec). `xyz` is unspecified after an error.
-CodecStatus DecodePositions(std::span<const std::uint8_t> bytes, std::uint32_t expected_vertices,
+Status DecodePositions(std::span<const std::uint8_t> bytes, std::uint32_t expected_vertices,
                             std::vector<float>* xyz);
 
 /// What a stream's 11-byte Draco header says (nothing else is decoded).
@@ -137,13 +113,13 @@ struct StreamInfo {
 /// corrupted point count makes it allocate (and touch) gigabytes before it notices the stream is too
 /// short; checking the count against the expected vertex count bounds every allocation by
 /// expected_vertices x (at most 255 components x 8 bytes).
-CodecStatus InspectStream(std::span<const std::uint8_t> bytes, StreamInfo* info);
+Status InspectStream(std::span<const std::uint8_t> bytes, StreamInfo* info);
 
 /// Decodes any Draco mesh or point-cloud stream into positions and triangles IN DRACO'S ORDER (for a
 /// point cloud, `triangles` is left empty). For measuring edgebreaker; never use it to rebuild frames
 /// of a dataset's topology. Trusted input only (bytes this process encoded): unlike DecodePositions it
 /// has no expected size to bound Draco's allocations by.
-CodecStatus DecodeMeshUnordered(std::span<const std::uint8_t> bytes, std::vector<float>* xyz,
+Status DecodeMeshUnordered(std::span<const std::uint8_t> bytes, std::vector<float>* xyz,
                                 std::vector<std::uint32_t>* triangles);
 
 /// Largest extent of the bounding box of `xyz` (max over axes of max - min), the `range` Draco
@@ -185,7 +161,7 @@ double GridStep(double extent_m, int bits);
 /// q = round(x / step) per coordinate into `q` (resized to xyz.size()). INVALID_ARGUMENT for a step
 /// that is not positive and finite, a non-finite coordinate, or |x / step| > kMaxGridValue (naming the
 /// vertex).
-CodecStatus QuantiseToGrid(std::span<const float> xyz, double step, std::vector<std::int32_t>* q);
+Status QuantiseToGrid(std::span<const float> xyz, double step, std::vector<std::int32_t>* q);
 
 /// x = float(q step) into `xyz` (resized to q.size()).
 void DequantiseGrid(std::span<const std::int32_t> q, double step, std::vector<float>* xyz);
@@ -193,14 +169,14 @@ void DequantiseGrid(std::span<const std::int32_t> q, double step, std::vector<fl
 /// Encodes a keyframe: the grid positions `q` (num_vertices x 3, row-major). INVALID_ARGUMENT for 0
 /// vertices, a size mismatch, |q| > kMaxGridValue or speeds out of range (options.quantization_bits is
 /// not used: the grid is already integer).
-CodecStatus EncodeKeyframe(std::span<const std::int32_t> q, std::uint32_t num_vertices, const EncodeOptions& options,
+Status EncodeKeyframe(std::span<const std::int32_t> q, std::uint32_t num_vertices, const EncodeOptions& options,
                            EncodedFrame* out);
 
 /// Encodes a delta frame: q - prev1 (order 1), or, when `prev2` is not empty, also q - 2 prev1 + prev2
 /// (order 2), keeping whichever is smaller in bytes (order 1 on a tie). `*order` gets 1 or 2. Both
 /// predecessors are the grids of the stream's previous frames (prev1 the last one). Same checks as
 /// EncodeKeyframe on every input.
-CodecStatus EncodeDelta(std::span<const std::int32_t> q, std::span<const std::int32_t> prev1,
+Status EncodeDelta(std::span<const std::int32_t> q, std::span<const std::int32_t> prev1,
                         std::span<const std::int32_t> prev2, std::uint32_t num_vertices, const EncodeOptions& options,
                         EncodedFrame* out, int* order);
 
@@ -208,14 +184,14 @@ CodecStatus EncodeDelta(std::span<const std::int32_t> q, std::span<const std::in
 /// what) for empty, truncated or garbage bytes, another stream kind (float positions, mesh, kd-tree), a
 /// point count other than expected (checked from the header before Draco allocates anything), or values
 /// beyond kMaxGridValue. Never crashes on any input (fuzzed in tests/codec).
-CodecStatus DecodeKeyframe(std::span<const std::uint8_t> bytes, std::uint32_t expected_vertices,
+Status DecodeKeyframe(std::span<const std::uint8_t> bytes, std::uint32_t expected_vertices,
                            std::vector<std::int32_t>* q);
 
 /// Decodes a delta frame of order 1 or 2 against the previous grids (prev2 is used by order 2 only)
 /// into `q` (which must not alias them). The same DATA_LOSS cases as DecodeKeyframe, plus an order other
 /// than 1 / 2, predecessors of the wrong size, and a reconstruction beyond kMaxGridValue (computed in
 /// 64 bits: garbage never overflows).
-CodecStatus DecodeDelta(std::span<const std::uint8_t> bytes, std::uint32_t expected_vertices, int order,
+Status DecodeDelta(std::span<const std::uint8_t> bytes, std::uint32_t expected_vertices, int order,
                         std::span<const std::int32_t> prev1, std::span<const std::int32_t> prev2,
                         std::vector<std::int32_t>* q);
 
@@ -229,11 +205,11 @@ class FrameStreamDecoder {
   /// kSequentialPointCloud (grid_step_m unused) or kTemporalGrid (grid_step_m > 0 and finite).
   /// DATA_LOSS for anything else (edgebreaker, an unknown encoding, a bad step); INVALID_ARGUMENT for 0
   /// vertices.
-  CodecStatus Start(FrameEncoding encoding, std::uint32_t num_vertices, double grid_step_m);
+  Status Start(FrameEncoding encoding, std::uint32_t num_vertices, double grid_step_m);
   /// One frame's positions in the coordinates it was encoded in (apply its placement after). `keyframe`
   /// and `delta_order` (0 or 1: first order, 2: second order) are the frame's flags; both are ignored
   /// for kSequentialPointCloud.
-  CodecStatus Decode(std::span<const std::uint8_t> bytes, bool keyframe, std::uint32_t delta_order,
+  Status Decode(std::span<const std::uint8_t> bytes, bool keyframe, std::uint32_t delta_order,
                      std::vector<float>* xyz);
   /// The grid of the last frame decoded (kTemporalGrid; empty otherwise or after an error).
   std::span<const std::int32_t> grid() const {

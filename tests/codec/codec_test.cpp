@@ -26,6 +26,8 @@
 #include <sys/resource.h>
 
 #include "codec/frame_codec.h"
+#include "golden.h"
+#include "status_matchers.h"
 
 namespace essgraph::codec {
 namespace {
@@ -136,7 +138,7 @@ TEST(Codec, RoundTripWithinQuantisationBound) {
     EncodedFrame enc;
     ASSERT_TRUE(EncodePositions(m.xyz, m.num_vertices, Bits(bits), &enc).ok());
     std::vector<float> out;
-    const CodecStatus st = DecodePositions(enc.bytes, m.num_vertices, &out);
+    const Status st = DecodePositions(enc.bytes, m.num_vertices, &out);
     ASSERT_TRUE(st.ok()) << st.ToString();
     ASSERT_EQ(out.size(), m.xyz.size());
     const double bound = MaxQuantisationError(range, bits);
@@ -231,24 +233,24 @@ TEST(Codec, SinglePointAndFlatFramesWork) {
 TEST(Codec, EncoderRejectsBadInput) {
   const TestMesh m = DeformedSphere(8, 8);
   EncodedFrame enc;
-  EXPECT_EQ(EncodePositions({}, 0, EncodeOptions{}, &enc).code(), CodecCode::kInvalidArgument);
-  EXPECT_EQ(EncodePositions(m.xyz, m.num_vertices + 1, EncodeOptions{}, &enc).code(), CodecCode::kInvalidArgument);
-  EXPECT_EQ(EncodePositions(m.xyz, m.num_vertices, Bits(0), &enc).code(), CodecCode::kInvalidArgument);
-  EXPECT_EQ(EncodePositions(m.xyz, m.num_vertices, Bits(31), &enc).code(), CodecCode::kInvalidArgument);
+  EXPECT_THAT(EncodePositions({}, 0, EncodeOptions{}, &enc), StatusIs(StatusCode::kInvalidArgument));
+  EXPECT_THAT(EncodePositions(m.xyz, m.num_vertices + 1, EncodeOptions{}, &enc), StatusIs(StatusCode::kInvalidArgument));
+  EXPECT_THAT(EncodePositions(m.xyz, m.num_vertices, Bits(0), &enc), StatusIs(StatusCode::kInvalidArgument));
+  EXPECT_THAT(EncodePositions(m.xyz, m.num_vertices, Bits(31), &enc), StatusIs(StatusCode::kInvalidArgument));
   std::vector<float> bad = m.xyz;
   bad[7] = std::nanf("");
-  CodecStatus st = EncodePositions(bad, m.num_vertices, EncodeOptions{}, &enc);
-  EXPECT_EQ(st.code(), CodecCode::kInvalidArgument);
+  Status st = EncodePositions(bad, m.num_vertices, EncodeOptions{}, &enc);
+  EXPECT_THAT(st, StatusIs(StatusCode::kInvalidArgument));
   EXPECT_NE(st.message().find("vertex 2"), std::string::npos) << st.message();
   bad[7] = INFINITY;
-  EXPECT_EQ(EncodePositions(bad, m.num_vertices, EncodeOptions{}, &enc).code(), CodecCode::kInvalidArgument);
+  EXPECT_THAT(EncodePositions(bad, m.num_vertices, EncodeOptions{}, &enc), StatusIs(StatusCode::kInvalidArgument));
   std::vector<std::uint32_t> tris = m.triangles;
   tris[4] = m.num_vertices;
   EXPECT_EQ(EncodeMeshEdgebreaker(m.xyz, m.num_vertices, tris, EncodeOptions{}, &enc).code(),
-            CodecCode::kInvalidArgument);
+            StatusCode::kInvalidArgument);
   tris.pop_back();
   EXPECT_EQ(EncodeMeshEdgebreaker(m.xyz, m.num_vertices, tris, EncodeOptions{}, &enc).code(),
-            CodecCode::kInvalidArgument);
+            StatusCode::kInvalidArgument);
 }
 
 TEST(Codec, WrongVertexCountIsAClearError) {
@@ -256,10 +258,10 @@ TEST(Codec, WrongVertexCountIsAClearError) {
   EncodedFrame enc;
   ASSERT_TRUE(EncodePositions(m.xyz, m.num_vertices, EncodeOptions{}, &enc).ok());
   std::vector<float> out;
-  CodecStatus st = DecodePositions(enc.bytes, m.num_vertices + 1, &out);
-  EXPECT_EQ(st.code(), CodecCode::kDataLoss);
+  Status st = DecodePositions(enc.bytes, m.num_vertices + 1, &out);
+  EXPECT_THAT(st, StatusIs(StatusCode::kDataLoss));
   EXPECT_NE(st.message().find(std::to_string(m.num_vertices) + " vertices"), std::string::npos) << st.message();
-  EXPECT_EQ(DecodePositions(enc.bytes, 0, &out).code(), CodecCode::kInvalidArgument);
+  EXPECT_THAT(DecodePositions(enc.bytes, 0, &out), StatusIs(StatusCode::kInvalidArgument));
 }
 
 TEST(Codec, EmptyTruncatedAndGarbageInputAreErrors) {
@@ -268,8 +270,8 @@ TEST(Codec, EmptyTruncatedAndGarbageInputAreErrors) {
   ASSERT_TRUE(EncodePositions(m.xyz, m.num_vertices, EncodeOptions{}, &enc).ok());
   std::vector<float> out;
   const AddressSpaceCap cap;
-  CodecStatus st = DecodePositions({}, m.num_vertices, &out);
-  EXPECT_EQ(st.code(), CodecCode::kDataLoss);
+  Status st = DecodePositions({}, m.num_vertices, &out);
+  EXPECT_THAT(st, StatusIs(StatusCode::kDataLoss));
   EXPECT_NE(st.message().find("empty"), std::string::npos) << st.message();
   // Every proper prefix is refused.
   for (std::size_t len = 0; len < enc.bytes.size(); ++len) {
@@ -278,7 +280,7 @@ TEST(Codec, EmptyTruncatedAndGarbageInputAreErrors) {
   }
   const std::string text = "this is not a Draco stream at all, just text";
   st = DecodePositions(std::span(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()), m.num_vertices, &out);
-  EXPECT_EQ(st.code(), CodecCode::kDataLoss);
+  EXPECT_THAT(st, StatusIs(StatusCode::kDataLoss));
   EXPECT_NE(st.message().find("not Draco"), std::string::npos) << st.message();
   // Random garbage, with and without a valid-looking header.
   std::mt19937 rng(99);
@@ -314,7 +316,7 @@ TEST(Codec, FuzzedByteFlipsNeverCrash) {
       const std::size_t pos = (trial % 2 == 0) ? rng() % std::min<std::size_t>(64, bytes.size()) : rng() % bytes.size();
       bytes[pos] = std::uint8_t(rng());
     }
-    const CodecStatus st = DecodePositions(bytes, m.num_vertices, &out);
+    const Status st = DecodePositions(bytes, m.num_vertices, &out);
     if (!st.ok()) {
       ++errors;
       EXPECT_FALSE(st.message().empty());
@@ -337,8 +339,8 @@ TEST(Codec, EdgebreakerReordersAndIsRefusedByDecodePositions) {
   EXPECT_TRUE(info.is_mesh);
   EXPECT_FALSE(info.order_preserving);
   std::vector<float> out;
-  CodecStatus st = DecodePositions(eb.bytes, m.num_vertices, &out);
-  EXPECT_EQ(st.code(), CodecCode::kDataLoss);
+  Status st = DecodePositions(eb.bytes, m.num_vertices, &out);
+  EXPECT_THAT(st, StatusIs(StatusCode::kDataLoss));
   EXPECT_NE(st.message().find("edgebreaker"), std::string::npos) << st.message();
 
   std::vector<std::uint32_t> tris;
@@ -403,39 +405,21 @@ TEST(Codec, EdgebreakerOrderDependsOnlyOnConnectivity) {
 }
 
 TEST(Codec, StatusToString) {
-  EXPECT_EQ(CodecStatus::Ok().ToString(), "OK");
-  EXPECT_EQ(CodecStatus(CodecCode::kDataLoss, "x").ToString(), "DATA_LOSS: x");
-  EXPECT_EQ(int(CodecCode::kInvalidArgument), 3);  // gRPC's numbers
-  EXPECT_EQ(int(CodecCode::kDataLoss), 15);
+  EXPECT_EQ(Status::Ok().ToString(), "OK");
+  EXPECT_EQ(Status(StatusCode::kDataLoss, "x").ToString(), "DATA_LOSS: x");
+  EXPECT_EQ(int(StatusCode::kInvalidArgument), 3);  // gRPC's numbers
+  EXPECT_EQ(int(StatusCode::kDataLoss), 15);
 }
 
 // ----- golden files ---------------------------------------------------------------------------------
 
 std::filesystem::path GoldenPath(const std::string& name) { return std::filesystem::path(ESSGRAPH_CODEC_GOLDEN_DIR) / name; }
 
-bool Regenerate() {
-  const char* v = std::getenv("ESSGRAPH_REGENERATE_GOLDEN");
-  return v != nullptr && std::string(v) == "1";
-}
 
 // Compares `enc` with the golden file `name` byte for byte (or writes it when regenerating) and returns
 // the stored bytes for a decoder-compatibility check; empty when regenerating or missing.
 std::vector<std::uint8_t> CompareGolden(const std::string& name, const EncodedFrame& enc) {
-  const auto path = GoldenPath(name);
-  if (Regenerate()) {
-    std::filesystem::create_directories(path.parent_path());
-    std::ofstream f(path, std::ios::binary | std::ios::trunc);
-    f.write(reinterpret_cast<const char*>(enc.bytes.data()), std::streamsize(enc.bytes.size()));
-    EXPECT_TRUE(f.good()) << "cannot write " << path;
-    std::printf("[ golden   ] wrote %s (%zu bytes)\n", path.c_str(), enc.bytes.size());
-    return {};
-  }
-  std::ifstream f(path, std::ios::binary);
-  EXPECT_TRUE(f.good()) << "missing golden file " << path << " (regenerate with ESSGRAPH_REGENERATE_GOLDEN=1)";
-  const std::vector<std::uint8_t> golden((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  EXPECT_EQ(enc.bytes, golden) << name << ": encoding changed (" << enc.bytes.size() << " bytes vs " << golden.size()
-                               << " golden); if intended, regenerate with ESSGRAPH_REGENERATE_GOLDEN=1 and review";
-  return golden;
+  return testing::CompareGoldenBytes(GoldenPath(name), enc.bytes);
 }
 
 void CheckGolden(const std::string& name, const EncodedFrame& enc) {
@@ -444,7 +428,7 @@ void CheckGolden(const std::string& name, const EncodedFrame& enc) {
   // The stored bytes decode to the golden frame within the bound (decoder compatibility).
   const std::vector<float> frame = GoldenFrame();
   std::vector<float> out;
-  const CodecStatus st = DecodePositions(golden, std::uint32_t(frame.size() / 3), &out);
+  const Status st = DecodePositions(golden, std::uint32_t(frame.size() / 3), &out);
   ASSERT_TRUE(st.ok()) << st.ToString();
   const int bits = name.find("q11") != std::string::npos ? 11 : 14;
   EXPECT_LE(MaxAbsError(out, frame), MaxQuantisationError(QuantisationRange(frame), bits));
@@ -586,7 +570,7 @@ TEST(CodecTemporalGrid, DeltaChainEqualsIndependentlyQuantisedFrames) {
       delta_bytes += enc.bytes.size();
       second_order += order == 2;
     }
-    const CodecStatus st = dec.Decode(enc.bytes, key, std::uint32_t(order), &out);
+    const Status st = dec.Decode(enc.bytes, key, std::uint32_t(order), &out);
     ASSERT_TRUE(st.ok()) << "frame " << t << ": " << st.ToString();
     ASSERT_TRUE(std::equal(q.begin(), q.end(), dec.grid().begin(), dec.grid().end())) << "frame " << t;
     for (std::size_t i = 0; i < xyz.size(); ++i)
@@ -607,27 +591,27 @@ TEST(CodecTemporalGrid, EncoderRejectsBadInput) {
   const std::vector<std::int32_t> q(30, 5);
   EncodedFrame enc;
   int order = 0;
-  EXPECT_EQ(EncodeKeyframe({}, 0, {}, &enc).code(), CodecCode::kInvalidArgument);
-  EXPECT_EQ(EncodeKeyframe(q, 11, {}, &enc).code(), CodecCode::kInvalidArgument);
+  EXPECT_THAT(EncodeKeyframe({}, 0, {}, &enc), StatusIs(StatusCode::kInvalidArgument));
+  EXPECT_THAT(EncodeKeyframe(q, 11, {}, &enc), StatusIs(StatusCode::kInvalidArgument));
   std::vector<std::int32_t> big = q;
   big[13] = kMaxGridValue + 1;
-  CodecStatus st = EncodeKeyframe(big, 10, {}, &enc);
-  EXPECT_EQ(st.code(), CodecCode::kInvalidArgument);
+  Status st = EncodeKeyframe(big, 10, {}, &enc);
+  EXPECT_THAT(st, StatusIs(StatusCode::kInvalidArgument));
   EXPECT_NE(st.message().find("vertex 4"), std::string::npos) << st.message();
-  EXPECT_EQ(EncodeDelta(q, big, {}, 10, {}, &enc, &order).code(), CodecCode::kInvalidArgument);
-  EXPECT_EQ(EncodeDelta(q, std::span(q).first(27), {}, 10, {}, &enc, &order).code(), CodecCode::kInvalidArgument);
-  EXPECT_EQ(EncodeDelta(q, q, std::span(q).first(3), 10, {}, &enc, &order).code(), CodecCode::kInvalidArgument);
+  EXPECT_THAT(EncodeDelta(q, big, {}, 10, {}, &enc, &order), StatusIs(StatusCode::kInvalidArgument));
+  EXPECT_THAT(EncodeDelta(q, std::span(q).first(27), {}, 10, {}, &enc, &order), StatusIs(StatusCode::kInvalidArgument));
+  EXPECT_THAT(EncodeDelta(q, q, std::span(q).first(3), 10, {}, &enc, &order), StatusIs(StatusCode::kInvalidArgument));
   EncodeOptions fast;
   fast.encoding_speed = 11;
-  EXPECT_EQ(EncodeKeyframe(q, 10, fast, &enc).code(), CodecCode::kInvalidArgument);
+  EXPECT_THAT(EncodeKeyframe(q, 10, fast, &enc), StatusIs(StatusCode::kInvalidArgument));
   // Quantisation: no grid, non-finite coordinates, coordinates beyond the int32 grid.
   std::vector<std::int32_t> out;
   const std::vector<float> xyz = {0.5f, 1.0f, -2.0f};
-  EXPECT_EQ(QuantiseToGrid(xyz, 0.0, &out).code(), CodecCode::kInvalidArgument);
-  EXPECT_EQ(QuantiseToGrid(xyz, std::nan(""), &out).code(), CodecCode::kInvalidArgument);
-  EXPECT_EQ(QuantiseToGrid(std::vector<float>{0, std::nanf(""), 0}, 0.001, &out).code(), CodecCode::kInvalidArgument);
+  EXPECT_THAT(QuantiseToGrid(xyz, 0.0, &out), StatusIs(StatusCode::kInvalidArgument));
+  EXPECT_THAT(QuantiseToGrid(xyz, std::nan(""), &out), StatusIs(StatusCode::kInvalidArgument));
+  EXPECT_THAT(QuantiseToGrid(std::vector<float>{0, std::nanf(""), 0}, 0.001, &out), StatusIs(StatusCode::kInvalidArgument));
   st = QuantiseToGrid(xyz, 1e-9, &out);  // 2 m / 1 nm = 2e9 > 2^28
-  EXPECT_EQ(st.code(), CodecCode::kInvalidArgument);
+  EXPECT_THAT(st, StatusIs(StatusCode::kInvalidArgument));
   EXPECT_NE(st.message().find("beyond the grid"), std::string::npos) << st.message();
   ASSERT_TRUE(QuantiseToGrid(xyz, 0.25, &out).ok());
   EXPECT_EQ(out, (std::vector<std::int32_t>{2, 4, -8}));
@@ -642,34 +626,34 @@ TEST(CodecTemporalGrid, CorruptTruncatedAndMismatchedBytesAreDataLoss) {
   ASSERT_TRUE(EncodeDelta(q1, q0, {}, kSphereVertices, {}, &delta, &order).ok());
   std::vector<std::int32_t> out;
   const AddressSpaceCap cap;
-  EXPECT_EQ(DecodeKeyframe({}, kSphereVertices, &out).code(), CodecCode::kDataLoss);
+  EXPECT_THAT(DecodeKeyframe({}, kSphereVertices, &out), StatusIs(StatusCode::kDataLoss));
   for (std::size_t len = 0; len < key.bytes.size(); ++len)
     EXPECT_FALSE(DecodeKeyframe(std::span(key.bytes.data(), len), kSphereVertices, &out).ok()) << "prefix " << len;
   for (std::size_t len = 0; len < delta.bytes.size(); ++len)
     EXPECT_FALSE(DecodeDelta(std::span(delta.bytes.data(), len), kSphereVertices, 1, q0, {}, &out).ok()) << "prefix " << len;
   // A count other than the topology's is refused from the header, before Draco allocates.
-  CodecStatus st = DecodeKeyframe(key.bytes, kSphereVertices + 1, &out);
-  EXPECT_EQ(st.code(), CodecCode::kDataLoss);
+  Status st = DecodeKeyframe(key.bytes, kSphereVertices + 1, &out);
+  EXPECT_THAT(st, StatusIs(StatusCode::kDataLoss));
   EXPECT_NE(st.message().find(std::to_string(kSphereVertices) + " vertices"), std::string::npos) << st.message();
   EXPECT_EQ(DecodeDelta(delta.bytes, kSphereVertices - 1, 1, std::span(q0).first(q0.size() - 3), {}, &out).code(),
-            CodecCode::kDataLoss);
+            StatusCode::kDataLoss);
   // Bad order, missing predecessors.
-  EXPECT_EQ(DecodeDelta(delta.bytes, kSphereVertices, 3, q0, q0, &out).code(), CodecCode::kDataLoss);
-  EXPECT_EQ(DecodeDelta(delta.bytes, kSphereVertices, 0, q0, q0, &out).code(), CodecCode::kDataLoss);
-  EXPECT_EQ(DecodeDelta(delta.bytes, kSphereVertices, 2, q0, {}, &out).code(), CodecCode::kDataLoss);
-  EXPECT_EQ(DecodeDelta(delta.bytes, kSphereVertices, 1, {}, {}, &out).code(), CodecCode::kDataLoss);
+  EXPECT_THAT(DecodeDelta(delta.bytes, kSphereVertices, 3, q0, q0, &out), StatusIs(StatusCode::kDataLoss));
+  EXPECT_THAT(DecodeDelta(delta.bytes, kSphereVertices, 0, q0, q0, &out), StatusIs(StatusCode::kDataLoss));
+  EXPECT_THAT(DecodeDelta(delta.bytes, kSphereVertices, 2, q0, {}, &out), StatusIs(StatusCode::kDataLoss));
+  EXPECT_THAT(DecodeDelta(delta.bytes, kSphereVertices, 1, {}, {}, &out), StatusIs(StatusCode::kDataLoss));
   // A float point cloud is not a grid frame, a grid frame is not float positions, a mesh is neither.
   const TestMesh m = DeformedSphere(24, 32);
   EncodedFrame floats, mesh;
   ASSERT_TRUE(EncodePositions(m.xyz, m.num_vertices, {}, &floats).ok());
   ASSERT_TRUE(EncodeMeshEdgebreaker(m.xyz, m.num_vertices, m.triangles, {}, &mesh).ok());
   st = DecodeKeyframe(floats.bytes, m.num_vertices, &out);
-  EXPECT_EQ(st.code(), CodecCode::kDataLoss);
+  EXPECT_THAT(st, StatusIs(StatusCode::kDataLoss));
   EXPECT_NE(st.message().find("not a grid frame"), std::string::npos) << st.message();
-  EXPECT_EQ(DecodeKeyframe(mesh.bytes, m.num_vertices, &out).code(), CodecCode::kDataLoss);
+  EXPECT_THAT(DecodeKeyframe(mesh.bytes, m.num_vertices, &out), StatusIs(StatusCode::kDataLoss));
   std::vector<float> xyz;
   st = DecodePositions(key.bytes, kSphereVertices, &xyz);
-  EXPECT_EQ(st.code(), CodecCode::kDataLoss);
+  EXPECT_THAT(st, StatusIs(StatusCode::kDataLoss));
   EXPECT_NE(st.message().find("POSITION"), std::string::npos) << st.message();
   // A delta that reconstructs beyond the grid (a corrupt stream or wrong predecessors) is refused, not
   // wrapped around.
@@ -677,7 +661,7 @@ TEST(CodecTemporalGrid, CorruptTruncatedAndMismatchedBytesAreDataLoss) {
   EncodedFrame far;
   ASSERT_TRUE(EncodeKeyframe(edge, kSphereVertices, {}, &far).ok());
   st = DecodeDelta(far.bytes, kSphereVertices, 2, edge, std::vector<std::int32_t>(q0.size(), -kMaxGridValue), &out);
-  EXPECT_EQ(st.code(), CodecCode::kDataLoss);
+  EXPECT_THAT(st, StatusIs(StatusCode::kDataLoss));
   EXPECT_NE(st.message().find("beyond the grid"), std::string::npos) << st.message();
   // Random garbage, with and without a valid-looking header.
   std::mt19937 rng(7);
@@ -711,7 +695,7 @@ TEST(CodecTemporalGrid, FuzzedByteFlipsNeverCrash) {
       const std::size_t pos = (trial % 4 < 2) ? rng() % std::min<std::size_t>(64, bytes.size()) : rng() % bytes.size();
       bytes[pos] = std::uint8_t(rng());
     }
-    const CodecStatus st = trial % 2 ? DecodeKeyframe(bytes, kSphereVertices, &out)
+    const Status st = trial % 2 ? DecodeKeyframe(bytes, kSphereVertices, &out)
                                      : DecodeDelta(bytes, kSphereVertices, order, q1, q0, &out);
     if (!st.ok()) {
       ++errors;
@@ -740,19 +724,19 @@ TEST(CodecTemporalGrid, StreamDecoderNeedsAKeyframeFirst) {
 
   FrameStreamDecoder dec;
   std::vector<float> xyz;
-  EXPECT_EQ(dec.Decode(key.bytes, true, 0, &xyz).code(), CodecCode::kInvalidArgument);  // not started
+  EXPECT_EQ(dec.Decode(key.bytes, true, 0, &xyz).code(), StatusCode::kInvalidArgument);  // not started
   ASSERT_TRUE(dec.Start(FrameEncoding::kTemporalGrid, kSphereVertices, step).ok());
-  CodecStatus st = dec.Decode(d1.bytes, false, 1, &xyz);
-  EXPECT_EQ(st.code(), CodecCode::kDataLoss);
+  Status st = dec.Decode(d1.bytes, false, 1, &xyz);
+  EXPECT_THAT(st, StatusIs(StatusCode::kDataLoss));
   EXPECT_NE(st.message().find("before any keyframe"), std::string::npos) << st.message();
   ASSERT_TRUE(dec.Decode(key.bytes, true, 0, &xyz).ok());
-  EXPECT_EQ(dec.Decode(d2.bytes, false, 2, &xyz).code(), CodecCode::kDataLoss);  // only one frame behind
+  EXPECT_EQ(dec.Decode(d2.bytes, false, 2, &xyz).code(), StatusCode::kDataLoss);  // only one frame behind
   // The failed delta broke the chain: deltas are refused until the next keyframe.
-  EXPECT_EQ(dec.Decode(d1.bytes, false, 1, &xyz).code(), CodecCode::kDataLoss);
+  EXPECT_THAT(dec.Decode(d1.bytes, false, 1, &xyz), StatusIs(StatusCode::kDataLoss));
   ASSERT_TRUE(dec.Decode(key.bytes, true, 0, &xyz).ok());
   ASSERT_TRUE(dec.Decode(d1.bytes, false, 0, &xyz).ok());  // 0: first order
   EXPECT_TRUE(std::equal(q1.begin(), q1.end(), dec.grid().begin(), dec.grid().end()));
-  EXPECT_EQ(dec.Decode(d1.bytes, false, 7, &xyz).code(), CodecCode::kDataLoss);
+  EXPECT_THAT(dec.Decode(d1.bytes, false, 7, &xyz), StatusIs(StatusCode::kDataLoss));
   ASSERT_TRUE(dec.Decode(key.bytes, true, 0, &xyz).ok());
   ASSERT_TRUE(dec.Decode(d1.bytes, false, 1, &xyz).ok());
   ASSERT_TRUE(dec.Decode(d2.bytes, false, 2, &xyz).ok());
@@ -760,13 +744,13 @@ TEST(CodecTemporalGrid, StreamDecoderNeedsAKeyframeFirst) {
   // A wrong count is DATA_LOSS too, and resets the chain.
   FrameStreamDecoder wrong;
   ASSERT_TRUE(wrong.Start(FrameEncoding::kTemporalGrid, kSphereVertices + 1, step).ok());
-  EXPECT_EQ(wrong.Decode(key.bytes, true, 0, &xyz).code(), CodecCode::kDataLoss);
+  EXPECT_THAT(wrong.Decode(key.bytes, true, 0, &xyz), StatusIs(StatusCode::kDataLoss));
   // What a header can announce: no grid step, edgebreaker, an unknown encoding, no vertices.
-  EXPECT_EQ(dec.Start(FrameEncoding::kTemporalGrid, kSphereVertices, 0.0).code(), CodecCode::kDataLoss);
-  EXPECT_EQ(dec.Start(FrameEncoding::kTemporalGrid, kSphereVertices, INFINITY).code(), CodecCode::kDataLoss);
-  EXPECT_EQ(dec.Start(FrameEncoding::kEdgebreaker, kSphereVertices, 0.0).code(), CodecCode::kDataLoss);
-  EXPECT_EQ(dec.Start(FrameEncoding(9), kSphereVertices, 0.0).code(), CodecCode::kDataLoss);
-  EXPECT_EQ(dec.Start(FrameEncoding::kTemporalGrid, 0, step).code(), CodecCode::kInvalidArgument);
+  EXPECT_THAT(dec.Start(FrameEncoding::kTemporalGrid, kSphereVertices, 0.0), StatusIs(StatusCode::kDataLoss));
+  EXPECT_THAT(dec.Start(FrameEncoding::kTemporalGrid, kSphereVertices, INFINITY), StatusIs(StatusCode::kDataLoss));
+  EXPECT_THAT(dec.Start(FrameEncoding::kEdgebreaker, kSphereVertices, 0.0), StatusIs(StatusCode::kDataLoss));
+  EXPECT_THAT(dec.Start(FrameEncoding(9), kSphereVertices, 0.0), StatusIs(StatusCode::kDataLoss));
+  EXPECT_THAT(dec.Start(FrameEncoding::kTemporalGrid, 0, step), StatusIs(StatusCode::kInvalidArgument));
   // The sequential encoding through the same decoder: flags ignored, every frame stands alone.
   const TestMesh m = DeformedSphere(24, 32);
   EncodedFrame floats;
@@ -775,7 +759,7 @@ TEST(CodecTemporalGrid, StreamDecoderNeedsAKeyframeFirst) {
   ASSERT_TRUE(dec.Decode(floats.bytes, false, 5, &xyz).ok());
   EXPECT_TRUE(dec.grid().empty());
   EXPECT_LE(MaxAbsError(xyz, m.xyz), dec.ErrorBound(14));
-  EXPECT_EQ(dec.Decode(key.bytes, true, 0, &xyz).code(), CodecCode::kDataLoss);  // a grid frame
+  EXPECT_EQ(dec.Decode(key.bytes, true, 0, &xyz).code(), StatusCode::kDataLoss);  // a grid frame
 }
 
 // Golden: GoldenFrame and two later frames (every vertex moved by whole 1/64 m steps) on a grid of

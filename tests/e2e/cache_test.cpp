@@ -9,6 +9,7 @@
 #include "essgraph/util/file_util.h"
 #include "essgraph/graph/graph_file.h"
 #include "registry.h"
+#include "status_matchers.h"
 
 namespace essgraph::server {
 namespace {
@@ -60,8 +61,8 @@ TEST(GraphCache, TruncatedCacheIsRebuiltAndARestartReusesIt) {
   // Unknown datasets and a dataset whose graph is still building get NOT_FOUND and UNAVAILABLE.
   DatasetRegistry building(dir / "empty");
   ASSERT_TRUE(building.Add("builtin", "builtin").ok());
-  EXPECT_EQ(building.Ready("builtin").status().code(), StatusCode::kUnavailable) << "not started: still building";
-  EXPECT_EQ(building.Ready("nope").status().code(), StatusCode::kNotFound);
+  EXPECT_THAT(building.Ready("builtin").status(), StatusIs(StatusCode::kUnavailable)) << "not started: still building";
+  EXPECT_THAT(building.Ready("nope").status(), StatusIs(StatusCode::kNotFound));
 }
 
 }  // namespace

@@ -86,11 +86,11 @@ Received Receive(v1::EssGraph::Stub& stub, const v1::SynthesizeRequest& req) {
   return r;
 }
 
-codec::CodecStatus Start(codec::FrameStreamDecoder& dec, const v1::Header& h) {
+essgraph::Status Start(codec::FrameStreamDecoder& dec, const v1::Header& h) {
   return dec.Start(codec::FrameEncoding(h.encoding().encoding()), h.vertex_count(), h.grid_step_m());
 }
 
-codec::CodecStatus Decode(codec::FrameStreamDecoder& dec, const v1::Frame& f, std::vector<float>* xyz) {
+essgraph::Status Decode(codec::FrameStreamDecoder& dec, const v1::Frame& f, std::vector<float>* xyz) {
   return dec.Decode(std::span(reinterpret_cast<const std::uint8_t*>(f.draco().data()), f.draco().size()), f.keyframe(),
                     f.delta_order(), xyz);
 }
@@ -101,7 +101,7 @@ void DecodeAll(const Received& r, std::vector<std::vector<float>>* local, std::v
   ASSERT_TRUE(Start(dec, r.header).ok());
   for (const v1::Frame& f : r.frames) {
     std::vector<float> xyz;
-    const codec::CodecStatus st = Decode(dec, f, &xyz);
+    const essgraph::Status st = Decode(dec, f, &xyz);
     ASSERT_TRUE(st.ok()) << "frame " << f.index() << ": " << st.ToString();
     ASSERT_EQ(xyz.size(), 3u * r.header.vertex_count());
     local->push_back(std::move(xyz));
@@ -318,7 +318,7 @@ TEST_F(ServerE2E, DefaultStreamIsTheGridOfThePlansFramesWithinHalfAStep) {
               r.frames.size(), keyframes, second_order, 1e3 * step, 1e3 * local_err, 1e3 * y_err, 1e3 * world_err);
 }
 
-TEST_F(ServerE2E, ExplicitSequentialPointCloudIsSentAsBefore) {
+TEST_F(ServerE2E, ExplicitSequentialPointCloudIsSentOnRequest) {
   auto ready = server_->registry().Ready("builtin");
   ASSERT_TRUE(ready.ok());
   v1::SynthesizeRequest req = WalkThenRunRequest();

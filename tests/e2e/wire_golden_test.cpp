@@ -35,6 +35,7 @@
 #include "codec/frame_codec.h"
 #include "essgraph/synth/motion_stream.h"
 #include "essgraph/v1/essgraph.grpc.pb.h"
+#include "golden.h"
 #include "in_process_server.h"
 #include "synth_session.h"
 
@@ -64,11 +65,6 @@ v1::SynthesizeRequest GoldenRequest(v1::FrameEncoding encoding) {
   r.mutable_encoding()->set_encoding(encoding);
   r.set_search_budget_ms(10000);                    // the dynamic programme is exact; a budget never cuts it here
   return r;
-}
-
-bool Regenerate() {
-  const char* v = std::getenv("ESSGRAPH_REGENERATE_GOLDEN");
-  return v != nullptr && std::string(v) == "1";
 }
 
 /// `prefix` "poses_" (sequential point cloud) or "poses_grid_" (temporal grid).
@@ -142,17 +138,9 @@ std::string Describe(int message) { return message == 0 ? "header" : "frame " + 
 /// Compares with (or, regenerating, writes) the golden file of stream message `message`.
 void CheckGolden(const std::string& prefix, int message, const std::string& bytes) {
   const fs::path path = GoldenPath(prefix, message);
-  if (Regenerate()) {
-    fs::create_directories(path.parent_path());
-    std::ofstream f(path, std::ios::binary | std::ios::trunc);
-    f.write(bytes.data(), std::streamsize(bytes.size()));
-    ASSERT_TRUE(f.good()) << "cannot write " << path;
-    std::printf("[ golden   ] wrote %s (%zu bytes)\n", path.c_str(), bytes.size());
-    return;
-  }
-  std::ifstream f(path, std::ios::binary);
-  ASSERT_TRUE(f.good()) << "missing golden file " << path << " (regenerate with ESSGRAPH_REGENERATE_GOLDEN=1)";
-  const std::string golden((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  const std::optional<std::string> stored = testing::StoredGoldenOrRegenerate(path, bytes);
+  if (!stored) return;
+  const std::string& golden = *stored;
   if (bytes == golden) return;
   // Say which fields moved, not just that some byte did.
   v1::SynthesizeResponse want, got;
@@ -290,7 +278,7 @@ TEST_F(WireGolden, PosesRequestHeaderAndFirstFramesAreTheGoldenBytes) {
   CheckGoldenStream(server_, v1::FRAME_ENCODING_UNSPECIFIED, "poses_grid_");
 }
 
-TEST_F(WireGolden, SequentialPointCloudRequestIsStillTheBytesRecordedBeforeTheTemporalGrid) {
+TEST_F(WireGolden, SequentialPointCloudRequestHeaderAndFirstFramesAreTheGoldenBytes) {
   CheckGoldenStream(server_, v1::FRAME_ENCODING_SEQUENTIAL_POINT_CLOUD, "poses_");
 }
 

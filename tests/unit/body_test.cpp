@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstring>
 #include <numbers>
+#include "status_matchers.h"
 
 namespace essgraph {
 namespace {
@@ -215,7 +216,7 @@ TEST(Body, RestPoseWithArmsAgainstTheBodyUsesAnArmsOutBindPose) {
   no_fallback.max_attempts = 1;
   const StatusOr<SkinnedMesh> bad = GenerateBody(s, no_fallback);
   ASSERT_FALSE(bad.ok());
-  EXPECT_EQ(bad.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_THAT(bad.status(), StatusIs(StatusCode::kFailedPrecondition));
   EXPECT_NE(bad.status().message().find("Euler characteristic"), std::string::npos) << bad.status().message();
 
   BodyOptions fallback;
@@ -331,16 +332,16 @@ TEST(Body, Deterministic) {
 }
 
 TEST(Body, RejectsBadInput) {
-  EXPECT_EQ(GenerateBody(Skeleton{}, {}).status().code(), StatusCode::kInvalidArgument);
+  EXPECT_THAT(GenerateBody(Skeleton{}, {}).status(), StatusIs(StatusCode::kInvalidArgument));
   Skeleton unordered = TinyChain();
   unordered.joints[1].parent = 2;
-  EXPECT_EQ(GenerateBody(unordered, {}).status().code(), StatusCode::kInvalidArgument);
+  EXPECT_THAT(GenerateBody(unordered, {}).status(), StatusIs(StatusCode::kInvalidArgument));
   BodyOptions few;
   few.target_triangles = 10;
-  EXPECT_EQ(GenerateBody(TinyChain(), few).status().code(), StatusCode::kInvalidArgument);
+  EXPECT_THAT(GenerateBody(TinyChain(), few).status(), StatusIs(StatusCode::kInvalidArgument));
   BodyOptions radii;
   radii.joint_radius = {0.1};  // one entry for three joints
-  EXPECT_EQ(GenerateBody(TinyChain(), radii).status().code(), StatusCode::kInvalidArgument);
+  EXPECT_THAT(GenerateBody(TinyChain(), radii).status(), StatusIs(StatusCode::kInvalidArgument));
   Skeleton flat;
   Add(flat, "p", -1, Vector3d::Zero());
   Add(flat, "q", 0, Vector3d::Zero());

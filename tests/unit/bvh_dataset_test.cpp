@@ -5,6 +5,7 @@
 
 #include "essgraph/data/dataset_loader.h"
 #include "test_data.h"
+#include "status_matchers.h"
 
 namespace essgraph {
 namespace {
@@ -97,7 +98,7 @@ TEST(BvhDataset, MismatchedSkeletonsAndBadFilesAreRefused) {
                                     "End Site\n{\nOFFSET 0 1 0\n}\n}\nMOTION\nFrames: 2\nFrame Time: 0\n0 0 0\n0 0 0\n";
   auto bad = LoadDataset((dir / "bad.bvh").string());
   ASSERT_FALSE(bad.ok());
-  EXPECT_EQ(bad.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_THAT(bad.status(), StatusIs(StatusCode::kInvalidArgument));
   EXPECT_NE(bad.status().message().find("bad.bvh"), std::string::npos) << bad.status().ToString();
 }
 

@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "test_data.h"
+#include "status_matchers.h"
 
 namespace essgraph {
 namespace {
@@ -257,7 +258,7 @@ TEST(BvhErrors, TruncatedHierarchy) {
 TEST(BvhErrors, MissingFileIsNotFound) {
   const auto r = ParseBvhFile("/nonexistent/dir/walk.bvh");
   ASSERT_FALSE(r.ok());
-  EXPECT_EQ(r.status().code(), StatusCode::kNotFound);
+  EXPECT_THAT(r.status(), StatusIs(StatusCode::kNotFound));
   EXPECT_THAT(r.status().message(), HasSubstr("/nonexistent/dir/walk.bvh"));
 }
 
@@ -345,7 +346,7 @@ TEST(BvhMotion, RootMotionJointIsTheFirstMovingJointWithPositionChannels) {
   ASSERT_TRUE(root.ok());
   EXPECT_DOUBLE_EQ(PathLength(*root), 0.0);
   const auto missing = BvhJointTrajectory(*r, "Pelvis");
-  EXPECT_EQ(missing.status().code(), StatusCode::kNotFound);
+  EXPECT_THAT(missing.status(), StatusIs(StatusCode::kNotFound));
   EXPECT_THAT(missing.status().message(), HasSubstr("no joint named 'Pelvis'"));
 }
 

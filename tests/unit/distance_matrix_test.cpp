@@ -14,6 +14,7 @@
 #include "essgraph/data/dataset_loader.h"
 #include "essgraph/metric/pose_distance.h"
 #include "test_data.h"
+#include "status_matchers.h"
 
 namespace essgraph {
 namespace {
@@ -188,7 +189,7 @@ TEST(DistanceMatrix, CancellationReturnsCancelled) {
   opt.cancel = &cancel;
   auto m = ComputeDistanceMatrix(ds, opt);
   ASSERT_FALSE(m.ok());
-  EXPECT_EQ(m.status().code(), StatusCode::kCancelled);
+  EXPECT_THAT(m.status(), StatusIs(StatusCode::kCancelled));
 
   // Cancelled from the progress callback while pairs are being computed.
   const Dataset big = CubeDataset(6, {150, 150}, 5);  // ~0.3 s of pairs if not cancelled
@@ -205,7 +206,7 @@ TEST(DistanceMatrix, CancellationReturnsCancelled) {
   };
   auto c = ComputeDistanceMatrix(big, opt);
   ASSERT_FALSE(c.ok());
-  EXPECT_EQ(c.status().code(), StatusCode::kCancelled) << c.status().ToString();
+  EXPECT_THAT(c.status(), StatusIs(StatusCode::kCancelled)) << c.status().ToString();
   EXPECT_GT(seen_done, 0u);
   EXPECT_LT(seen_done, seen_total);
 }
@@ -243,7 +244,7 @@ TEST(DistanceMatrix, RejectsAnInvalidDataset) {
   ds.clips[0].positions[5] = std::nanf("");
   auto m = ComputeDistanceMatrix(ds);
   ASSERT_FALSE(m.ok());
-  EXPECT_EQ(m.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_THAT(m.status(), StatusIs(StatusCode::kInvalidArgument));
   EXPECT_NE(m.status().message().find("non-finite"), std::string::npos) << m.status().ToString();
 }
 

@@ -5,6 +5,7 @@
 #include <random>
 
 #include "essgraph/graph/transitions.h"
+#include "status_matchers.h"
 
 namespace essgraph {
 namespace {
@@ -110,10 +111,10 @@ TEST(EssentialGraph, AutoSwitchesToDenseWhenMostEdgesAreEssential) {
 TEST(EssentialGraph, RejectsBadCosts) {
   SquareMatrix c(3, 1.0f);
   c(0, 1) = std::nanf("");
-  EXPECT_EQ(BuildEssentialGraph(c).status().code(), StatusCode::kInvalidArgument);
+  EXPECT_THAT(BuildEssentialGraph(c).status(), StatusIs(StatusCode::kInvalidArgument));
   c(0, 1) = 0;
-  EXPECT_EQ(BuildEssentialGraph(c).status().code(), StatusCode::kInvalidArgument);
-  EXPECT_EQ(BuildEssentialGraph(SquareMatrix()).status().code(), StatusCode::kInvalidArgument);
+  EXPECT_THAT(BuildEssentialGraph(c).status(), StatusIs(StatusCode::kInvalidArgument));
+  EXPECT_THAT(BuildEssentialGraph(SquareMatrix()).status(), StatusIs(StatusCode::kInvalidArgument));
 }
 
 TEST(EssentialGraph, CancellationStopsTheBuild) {
@@ -123,7 +124,7 @@ TEST(EssentialGraph, CancellationStopsTheBuild) {
     EssentialGraphOptions o;
     o.method = m;
     o.cancel = &cancel;
-    EXPECT_EQ(BuildEssentialGraph(c, o).status().code(), StatusCode::kCancelled) << ApspMethodName(m);
+    EXPECT_THAT(BuildEssentialGraph(c, o).status(), StatusIs(StatusCode::kCancelled)) << ApspMethodName(m);
   }
 }
 
@@ -187,13 +188,13 @@ TEST(Transitions, RejectsBadOptions) {
   SquareMatrix d(4, 0);
   TransitionOptions o;
   o.alpha = 0;
-  EXPECT_EQ(ComputeTransitionCosts(d, layout, o).status().code(), StatusCode::kInvalidArgument);
+  EXPECT_THAT(ComputeTransitionCosts(d, layout, o).status(), StatusIs(StatusCode::kInvalidArgument));
   o.alpha = 1;
   o.l_min = 5;
   o.l_max = 4;
-  EXPECT_EQ(ComputeTransitionCosts(d, layout, o).status().code(), StatusCode::kInvalidArgument);
+  EXPECT_THAT(ComputeTransitionCosts(d, layout, o).status(), StatusIs(StatusCode::kInvalidArgument));
   o.l_min = 1;
-  EXPECT_EQ(ComputeTransitionCosts(SquareMatrix(3, 0), layout, o).status().code(), StatusCode::kInvalidArgument);
+  EXPECT_THAT(ComputeTransitionCosts(SquareMatrix(3, 0), layout, o).status(), StatusIs(StatusCode::kInvalidArgument));
 }
 
 }  // namespace

@@ -15,6 +15,7 @@
 #include "essgraph/synth/poisson.h"
 #include "synth/geodesic_kernel.h"  // core/src: the batched kernel's elementary functions
 #include "test_data.h"
+#include "status_matchers.h"
 
 namespace essgraph {
 namespace {
@@ -202,22 +203,22 @@ TEST(PoissonSolverTest, RejectsDegenerateReferenceAndBadSizes) {
   bad.row(t[0]) = bad.row(t[1]);  // zero-area triangle
   auto s = PoissonSolver::Create(tube.topology, View(bad));
   ASSERT_FALSE(s.ok());
-  EXPECT_EQ(s.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_THAT(s.status(), StatusIs(StatusCode::kInvalidArgument));
   EXPECT_NE(s.status().message().find("degenerate"), std::string::npos) << s.status().message();
 
   FramePositions fewer = tube.rest.topRows(tube.rest.rows() - 1);
-  EXPECT_EQ(PoissonSolver::Create(tube.topology, View(fewer)).status().code(), StatusCode::kInvalidArgument);
+  EXPECT_THAT(PoissonSolver::Create(tube.topology, View(fewer)).status(), StatusIs(StatusCode::kInvalidArgument));
   Topology oob = tube.topology;
   oob.triangles[0][1] = oob.num_vertices + 3;
-  EXPECT_EQ(PoissonSolver::Create(oob, View(tube.rest)).status().code(), StatusCode::kInvalidArgument);
+  EXPECT_THAT(PoissonSolver::Create(oob, View(tube.rest)).status(), StatusIs(StatusCode::kInvalidArgument));
   FramePositions nan = tube.rest;
   nan(3, 1) = std::numeric_limits<float>::quiet_NaN();
-  EXPECT_EQ(PoissonSolver::Create(tube.topology, View(nan)).status().code(), StatusCode::kInvalidArgument);
+  EXPECT_THAT(PoissonSolver::Create(tube.topology, View(nan)).status(), StatusIs(StatusCode::kInvalidArgument));
 
   auto ctx = InterpolationContext::Create(tube.topology, View(tube.rest));
   ASSERT_TRUE(ctx.ok());
   auto r = InterpolatePosesWithAlignment(*ctx, View(tube.rest), View(fewer), 0.5);
-  EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_THAT(r.status(), StatusIs(StatusCode::kInvalidArgument));
   EXPECT_EQ(InterpolatePoses(*ctx, View(tube.rest), View(fewer), 0.5).rows(), 0);
 }
 
@@ -286,11 +287,11 @@ TEST(PoissonSolverTest, PositionalConstraintsAndTheirCache) {
   EXPECT_EQ(solver->cached_factorizations(), PoissonSolver::kConstraintCacheSize);
   // Bad constraints.
   std::vector<PositionConstraint> bad = {{tube.topology.num_vertices, Eigen::Vector3d::Zero(), 1.0}};
-  EXPECT_EQ(solver->Solve(rhs, bad, x).code(), StatusCode::kInvalidArgument);
+  EXPECT_THAT(solver->Solve(rhs, bad, x), StatusIs(StatusCode::kInvalidArgument));
   bad = {{3, Eigen::Vector3d::Zero(), 0.0}};
-  EXPECT_EQ(solver->Solve(rhs, bad, x).code(), StatusCode::kInvalidArgument);
+  EXPECT_THAT(solver->Solve(rhs, bad, x), StatusIs(StatusCode::kInvalidArgument));
   bad = {{3, Eigen::Vector3d::Zero(), std::nan("")}};
-  EXPECT_EQ(solver->Solve(rhs, bad, x).code(), StatusCode::kInvalidArgument);
+  EXPECT_THAT(solver->Solve(rhs, bad, x), StatusIs(StatusCode::kInvalidArgument));
 }
 
 // ---------------------------------------------------------------- Interpolation

@@ -10,6 +10,7 @@
 #include "essgraph/data/dataset_loader.h"
 #include "essgraph/util/file_util.h"
 #include "test_data.h"
+#include "status_matchers.h"
 
 namespace essgraph {
 namespace {
@@ -150,12 +151,12 @@ TEST(MeshIo, BadFilesGiveSpecificErrors) {
     WriteText(dir / c.name, c.text);
     auto m = ReadMeshFile(dir / c.name);
     ASSERT_FALSE(m.ok()) << c.name;
-    EXPECT_EQ(m.status().code(), StatusCode::kInvalidArgument) << c.name;
+    EXPECT_THAT(m.status(), StatusIs(StatusCode::kInvalidArgument)) << c.name;
     EXPECT_TRUE(HasSubstr(m.status(), c.expect)) << c.name << ": " << m.status().ToString();
     EXPECT_TRUE(HasSubstr(m.status(), c.name)) << "error must name the file: " << m.status().ToString();
   }
   EXPECT_TRUE(HasSubstr(ReadMeshFile(dir / "truncated.obj").status(), ":2:")) << "OBJ errors carry the line";
-  EXPECT_EQ(ReadMeshFile(dir / "missing.obj").status().code(), StatusCode::kNotFound);
+  EXPECT_THAT(ReadMeshFile(dir / "missing.obj").status(), StatusIs(StatusCode::kNotFound));
 }
 
 TEST(FrameFolder, MismatchedFramesNameTheFileAndFace) {
@@ -222,13 +223,13 @@ TEST(Manifest, BadManifestsGiveClearErrors) {
   WriteText(dir / "both.json", R"({"clips": [{"frames": "a", "bvh": "x.bvh"}]})");
   WriteText(dir / "type.json", R"({"fps": "fast", "clips": [{"frames": "a"}]})");
   auto missing = LoadDataset((dir / "missing.json").string());
-  EXPECT_EQ(missing.status().code(), StatusCode::kNotFound) << missing.status().ToString();
+  EXPECT_THAT(missing.status(), StatusIs(StatusCode::kNotFound)) << missing.status().ToString();
   EXPECT_TRUE(HasSubstr(missing.status(), "nope"));
   EXPECT_TRUE(HasSubstr(LoadDataset((dir / "broken.json").string()).status(), "not valid JSON"));
   EXPECT_TRUE(HasSubstr(LoadDataset((dir / "units.json").string()).status(), "furlong"));
   EXPECT_TRUE(HasSubstr(LoadDataset((dir / "both.json").string()).status(), "exactly one"));
   EXPECT_TRUE(HasSubstr(LoadDataset((dir / "type.json").string()).status(), "'fps'"));
-  EXPECT_EQ(LoadDataset((dir / "nothing.json").string()).status().code(), StatusCode::kNotFound);
+  EXPECT_THAT(LoadDataset((dir / "nothing.json").string()).status(), StatusIs(StatusCode::kNotFound));
 }
 
 TEST(DatasetFile, RoundTripAndCorruptionDetected) {
@@ -254,12 +255,12 @@ TEST(DatasetFile, RoundTripAndCorruptionDetected) {
     bad[i] ^= 0x5a;
     auto r = DecodeDataset(bad, "x");
     ASSERT_FALSE(r.ok()) << "byte " << i;
-    EXPECT_EQ(r.status().code(), StatusCode::kDataLoss);
+    EXPECT_THAT(r.status(), StatusIs(StatusCode::kDataLoss));
   }
   for (std::size_t n : {std::size_t{0}, std::size_t{10}, std::size_t{40}, bytes->size() - 1}) {
     auto r = DecodeDataset(std::span(bytes->data(), n), "x");
     ASSERT_FALSE(r.ok()) << n;
-    EXPECT_EQ(r.status().code(), StatusCode::kDataLoss);
+    EXPECT_THAT(r.status(), StatusIs(StatusCode::kDataLoss));
   }
   // Content hash follows the positions.
   Dataset moved = *ds;
@@ -341,10 +342,10 @@ TEST(DatasetFile, FileReadRefusesEveryCorruption) {
     ASSERT_TRUE(AtomicWriteFile(dir / "bad.esd", bad).ok());
     auto r = ReadDatasetFile(dir / "bad.esd");
     ASSERT_FALSE(r.ok()) << "byte " << i;
-    EXPECT_EQ(r.status().code(), StatusCode::kDataLoss) << r.status().ToString();
+    EXPECT_THAT(r.status(), StatusIs(StatusCode::kDataLoss)) << r.status().ToString();
   }
   ASSERT_TRUE(AtomicWriteFile(dir / "short.esd", std::span(bytes.data(), bytes.size() - 3)).ok());
-  EXPECT_EQ(ReadDatasetFile(dir / "short.esd").status().code(), StatusCode::kDataLoss);
+  EXPECT_THAT(ReadDatasetFile(dir / "short.esd").status(), StatusIs(StatusCode::kDataLoss));
 }
 
 }  // namespace

@@ -14,6 +14,7 @@
 #include <sstream>
 
 #include "test_data.h"
+#include "status_matchers.h"
 
 namespace essgraph {
 namespace {
@@ -209,7 +210,7 @@ TEST(MakeHumanRetarget, ErrorsNameTheProblem) {
   empty.motion.num_frames = 0;
   empty.motion.local.clear();
   const auto r = SkinBvhOntoTemplate(empty, rig, SyntheticMap(), opt);
-  EXPECT_EQ(r.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_THAT(r.status(), StatusIs(StatusCode::kFailedPrecondition));
   EXPECT_THAT(r.status().message(), HasSubstr("no frames"));
 }
 
@@ -228,10 +229,10 @@ TEST(MakeHumanRetarget, BoneMapSelectionByJointNames) {
   other.joints.erase(other.joints.begin() + other.find("Toes_R"));
   const auto none = SelectBoneMap(other);
   ASSERT_FALSE(none.ok());
-  EXPECT_EQ(none.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_THAT(none.status(), StatusIs(StatusCode::kFailedPrecondition));
   EXPECT_THAT(none.status().message(), HasSubstr("closest is 'bandai', missing joints: Toes_R"));
   EXPECT_EQ(BuiltinBoneMap("cmu")->name, "cmu");
-  EXPECT_EQ(BuiltinBoneMap("mixamo").status().code(), StatusCode::kNotFound);
+  EXPECT_THAT(BuiltinBoneMap("mixamo").status(), StatusIs(StatusCode::kNotFound));
 }
 
 // ---- the MakeHuman template -------------------------------------------------------------------------
@@ -273,7 +274,7 @@ TEST(MakeHumanTemplate, LoadsInMetresWithFourNormalisedInfluences) {
 TEST(MakeHumanTemplate, MissingDirectoryIsNotFound) {
   const auto r = LoadMakeHumanTemplate("/nonexistent/makehuman");
   ASSERT_FALSE(r.ok());
-  EXPECT_EQ(r.status().code(), StatusCode::kNotFound);
+  EXPECT_THAT(r.status(), StatusIs(StatusCode::kNotFound));
   EXPECT_THAT(r.status().message(), HasSubstr("skeleton_rest.json"));
 }
 
@@ -284,7 +285,7 @@ TEST(MakeHumanTemplate, ObjErrorsNameTheLine) {
   const auto r = LoadTemplateRig(dir / "bad.obj", MakeHumanDir() / "skeleton_rest.json",
                                  MakeHumanDir() / "body_weights.json", 0.1);
   ASSERT_FALSE(r.ok());
-  EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_THAT(r.status(), StatusIs(StatusCode::kInvalidArgument));
   EXPECT_THAT(r.status().message(), HasSubstr("bad.obj: line 4: face index 4 out of range (3 vertices so far)"));
 }
 

@@ -1,6 +1,7 @@
-#include "essgraph/util/status.h"
+#include "essgraph/base/status.h"
 
 #include <gtest/gtest.h>
+#include "status_matchers.h"
 
 namespace essgraph {
 namespace {
@@ -29,7 +30,7 @@ TEST(Status, PropagatesFirstError) {
   EXPECT_TRUE(Chain(8, &out).ok());
   EXPECT_EQ(out, 4);
   const Status s = Chain(6, &out);
-  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_THAT(s, StatusIs(StatusCode::kInvalidArgument));
   EXPECT_EQ(s.message(), "odd: 3");
   EXPECT_EQ(s.WithContext("file x").ToString(), "INVALID_ARGUMENT: file x: odd: 3");
 }

@@ -11,6 +11,7 @@
 #include "essgraph/graph/graph_file.h"
 #include "essgraph/graph/graph_load.h"
 #include "test_data.h"
+#include "status_matchers.h"
 
 namespace essgraph {
 namespace {
@@ -51,7 +52,7 @@ TEST(Constraints, BadConstraintsNameTheField) {
                                          {R"({"points": [[0,0,0],[0,0,1]], "speed_mps": -1})", "speed_mps"}}) {
     auto r = ParsePathJson(c.json);
     ASSERT_FALSE(r.ok()) << c.json;
-    EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument);
+    EXPECT_THAT(r.status(), StatusIs(StatusCode::kInvalidArgument));
     EXPECT_TRUE(Has(r.status(), c.expect)) << r.status().ToString();
   }
   // A path with more points than the cap is refused before anything else is done.
@@ -147,7 +148,7 @@ TEST(Synthesis, WalkThenRunUsesBothBehaviours) {
   EXPECT_LT(plan->label_mismatch_frames, plan->frames / 5);
 }
 
-TEST(Synthesis, BudgetTooSmallForAnySearchStillCompletesThePath) {
+TEST(Synthesis, BudgetTooSmallForAnySearchCompletesThePath) {
   // Past the budget every horizon is greedy (its first best-first leaf), so the plan always reaches
   // the end of the path and says it is not optimal.
   const auto& f = BuiltinFixture::Get();
@@ -249,7 +250,7 @@ TEST(Synthesis, APoseReachableOnlyLateIsReachedWithItsTimingError) {
     auto plan = PlanPoses(f.ds, f.g, f.idx, pc);
     if (!std::isfinite(f.g.graph.dist(20, j))) {  // no path at all in the graph: a clear error
       ASSERT_FALSE(plan.ok());
-      EXPECT_EQ(plan.status().code(), StatusCode::kFailedPrecondition);
+      EXPECT_THAT(plan.status(), StatusIs(StatusCode::kFailedPrecondition));
       continue;
     }
     ASSERT_TRUE(plan.ok()) << "frame " << j << ": " << plan.status().ToString();
@@ -269,13 +270,13 @@ TEST(Synthesis, CancelFlagStopsBothSearches) {
   ASSERT_TRUE(path.ok());
   auto a = PlanPath(f.ds, f.g, f.idx, *path, so);
   ASSERT_FALSE(a.ok());
-  EXPECT_EQ(a.status().code(), StatusCode::kCancelled);
+  EXPECT_THAT(a.status(), StatusIs(StatusCode::kCancelled));
   PoseConstraint pc;
   pc.poses = {{20, "", 0.0}, {80, "", 4.5}};
   ASSERT_TRUE(ResolvePoses(pc, f.ds).ok());
   auto b = PlanPoses(f.ds, f.g, f.idx, pc, so);
   ASSERT_FALSE(b.ok());
-  EXPECT_EQ(b.status().code(), StatusCode::kCancelled);
+  EXPECT_THAT(b.status(), StatusIs(StatusCode::kCancelled));
 }
 
 TEST(Synthesis, UnknownBehaviourIsRefused) {
@@ -284,7 +285,7 @@ TEST(Synthesis, UnknownBehaviourIsRefused) {
   ASSERT_TRUE(path.ok());
   auto plan = PlanPath(f.ds, f.g, f.idx, *path);
   ASSERT_FALSE(plan.ok());
-  EXPECT_EQ(plan.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_THAT(plan.status(), StatusIs(StatusCode::kInvalidArgument));
   EXPECT_TRUE(Has(plan.status(), "swim"));
 }
 
@@ -317,7 +318,7 @@ TEST(Synthesis, PosesAreReachedAtTheirTimes) {
   bad.poses = {{20, "", 0.0}, {298, "", 1.0}};
   auto r = PlanPoses(f.ds, f.g, f.idx, bad);
   ASSERT_FALSE(r.ok());
-  EXPECT_EQ(r.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_THAT(r.status(), StatusIs(StatusCode::kFailedPrecondition));
 }
 
 }  // namespace
@@ -456,7 +457,7 @@ TEST(MotionStreamTest, FramesMatchThePlanAndSkipIsConsistent) {
   }
   EXPECT_EQ(frames.size(), plan->frames);
   EXPECT_TRUE(saw_blend || plan->steps.size() == plan->frames - 1);
-  EXPECT_EQ(stream->Next().status().code(), StatusCode::kOutOfRange);
+  EXPECT_THAT(stream->Next().status(), StatusIs(StatusCode::kOutOfRange));
   // SkipTo(k) then Next() gives frame k exactly.
   auto again = MotionStream::Create(f.ds, f.g, f.idx, *ctx, *plan);
   ASSERT_TRUE(again.ok());
@@ -562,7 +563,7 @@ TEST(Constraints, AMeshPoseIsMatchedToItsNearestFrame) {
   auto bad = ParsePosesJson(*ReadFileText(dir / "bad.json"));
   ASSERT_TRUE(bad.ok());
   const Status st = ResolvePoses(*bad, f.ds, dir.string());
-  EXPECT_EQ(st.code(), StatusCode::kInvalidArgument);
+  EXPECT_THAT(st, StatusIs(StatusCode::kInvalidArgument));
   EXPECT_TRUE(Has(st, "topology")) << st.ToString();
 }
 

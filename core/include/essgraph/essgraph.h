@@ -1,10 +1,11 @@
 // Everything core offers, stage by stage: include this, or the one header of the stage you use.
 #pragma once
 
-#include "essgraph/util/chunk_file.h"
+#include "essgraph/base/status.h"
+
 #include "essgraph/util/file_util.h"
 #include "essgraph/util/ids.h"
-#include "essgraph/util/status.h"
+#include "essgraph/base/status.h"
 
 #include "essgraph/data/body.h"
 #include "essgraph/data/builtin.h"

@@ -10,7 +10,7 @@
 #include <cstring>
 #include <optional>
 
-#include "essgraph/util/chunk_file.h"
+#include "util/chunk_file.h"
 #include "essgraph/util/file_util.h"
 
 namespace essgraph {

@@ -1,5 +1,7 @@
 #include "essgraph/graph/essential_graph.h"
 
+#include "util/parallel.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -147,8 +149,7 @@ Status Dense(const SquareMatrix& cost, const EssentialGraphOptions& opt, Essenti
     g.dist(u, u) = 0;
     g.next[std::size_t(u) * n + u] = kNoNode;
   }
-  int threads = opt.threads > 0 ? opt.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  threads = std::max(1, std::min<int>(threads, n / 64 + 1));
+  ForkJoinPool pool(WorkerCount(opt.threads, n / 64 + 1));
   const auto t0 = Clock::now();
   auto last = t0;
   // Floyd-Warshall, row-parallel per pivot. Row k does not change during pivot k (dist(k, k) = 0), so
@@ -170,15 +171,10 @@ Status Dense(const SquareMatrix& cost, const EssentialGraphOptions& opt, Essenti
         }
       }
     };
-    if (threads == 1) {
-      rows(0, n);
-    } else {
-      std::vector<std::thread> pool;
-      const std::uint32_t chunk = (n + threads - 1) / threads;
-      for (int t = 1; t < threads; ++t) pool.emplace_back(rows, std::min(n, t * chunk), std::min(n, (t + 1) * chunk));
-      rows(0, std::min(n, chunk));
-      for (auto& t : pool) t.join();
-    }
+    pool.Run([&](unsigned w) {
+      const auto [lo, hi] = PartRange(n, pool.size(), w);
+      rows(static_cast<std::uint32_t>(lo), static_cast<std::uint32_t>(hi));
+    });
     if (opt.cancel && opt.cancel->load(std::memory_order_relaxed)) return CancelledError("graph build cancelled");
     const auto now = Clock::now();
     if (opt.progress && (now - last > std::chrono::milliseconds(500) || k + 1 == n)) {

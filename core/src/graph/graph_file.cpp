@@ -4,7 +4,7 @@
 
 #include <cstring>
 
-#include "essgraph/util/chunk_file.h"
+#include "util/chunk_file.h"
 #include "essgraph/util/file_util.h"
 
 namespace essgraph {

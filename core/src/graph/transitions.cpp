@@ -1,9 +1,10 @@
 #include "essgraph/graph/transitions.h"
 
+#include "util/parallel.h"
+
 #include <algorithm>
 #include <chrono>
 #include <mutex>
-#include <thread>
 
 namespace essgraph {
 
@@ -76,7 +77,7 @@ StatusOr<TransitionCosts> ComputeTransitionCosts(const SquareMatrix& d, const Fr
   std::mutex progress_mutex;
   auto last_report = t0;
 
-  auto worker = [&] {
+  auto worker = [&](unsigned) {
     std::vector<float> acc(std::size_t(lmax) * lmax);
     for (;;) {
       const std::uint32_t i = next_row.fetch_add(1);
@@ -135,12 +136,7 @@ StatusOr<TransitionCosts> ComputeTransitionCosts(const SquareMatrix& d, const Fr
       }
     }
   };
-  int threads = opt.threads > 0 ? opt.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  threads = std::min<int>(threads, std::max<std::uint32_t>(1, n));
-  std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
-  worker();
-  for (auto& t : pool) t.join();
+  RunOnThreads(WorkerCount(opt.threads, n), worker);
   if (cancelled) return CancelledError("transition costs cancelled");
   return out;
 }

@@ -2,14 +2,13 @@
 
 #include <algorithm>
 #include <chrono>
-#include <condition_variable>
 #include <mutex>
 #include <new>
 #include <string>
-#include <system_error>
 #include <thread>
 
 #include "essgraph/metric/pose_distance.h"
+#include "util/parallel.h"
 
 namespace essgraph {
 namespace {
@@ -17,52 +16,6 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 double Seconds(Clock::time_point since) { return std::chrono::duration<double>(Clock::now() - since).count(); }
-
-/// Runs `work` on `threads` threads while the calling thread calls `tick` every `interval` seconds until
-/// all are done. If no thread can be started, runs `work` inline (without ticks). Returns the number of
-/// threads that ran.
-unsigned RunWorkers(unsigned threads, const std::function<void()>& work, const std::function<void()>& tick,
-                    double interval) {
-  std::mutex mu;
-  std::condition_variable cv;
-  unsigned running = 0;
-  std::vector<std::thread> pool;
-  pool.reserve(threads);
-  for (unsigned t = 0; t < threads; ++t) {
-    try {
-      {
-        std::lock_guard<std::mutex> lk(mu);
-        ++running;
-      }
-      pool.emplace_back([&] {
-        work();
-        std::lock_guard<std::mutex> lk(mu);
-        if (--running == 0) cv.notify_all();
-      });
-    } catch (const std::system_error&) {  // cannot start more threads: go on with those we have
-      std::lock_guard<std::mutex> lk(mu);
-      --running;
-      break;
-    }
-  }
-  if (pool.empty()) {
-    work();
-    return 1;
-  }
-  {
-    std::unique_lock<std::mutex> lk(mu);
-    const auto period = std::chrono::duration<double>(std::max(interval, 1e-3));
-    while (running > 0) {
-      if (!cv.wait_for(lk, period, [&] { return running == 0; })) {
-        lk.unlock();
-        if (tick) tick();
-        lk.lock();
-      }
-    }
-  }
-  for (std::thread& t : pool) t.join();
-  return static_cast<unsigned>(pool.size());
-}
 
 template <class Scalar>
 class MatrixJob {
@@ -198,7 +151,7 @@ StatusOr<DistanceMatrix> Compute(const Dataset& ds, const DistanceMatrixOptions&
                                   " bytes)");
   }
   MatrixJob<Scalar> job(ds, weights, opt, out);
-  unsigned threads = opt.threads ? opt.threads : std::max(1u, std::thread::hardware_concurrency());
+  unsigned threads = WorkerCount(opt.threads, ds.num_frames());
   job.Plan(threads);
   threads = std::max(1u, std::min<unsigned>(threads, std::max(1u, job.resident() ? ds.num_frames() : job.num_blocks())));
   job.Plan(threads);
@@ -214,10 +167,10 @@ StatusOr<DistanceMatrix> Compute(const Dataset& ds, const DistanceMatrixOptions&
       return ResourceExhaustedError("cannot allocate the pose features (" + std::to_string(job.feature_bytes(threads)) +
                                     " bytes); lower DistanceMatrixOptions::max_feature_bytes");
     }
-    RunWorkers(threads, [&] { job.FeatureWorker(); }, tick, opt.progress_interval_s);
+    RunOnThreads(threads, [&](unsigned) { job.FeatureWorker(); }, tick, opt.progress_interval_s);
     feature_seconds = Seconds(start);
   }
-  if (!job.cancelled() && !job.out_of_memory()) RunWorkers(threads, [&] { job.PairWorker(); }, tick, opt.progress_interval_s);
+  if (!job.cancelled() && !job.out_of_memory()) RunOnThreads(threads, [&](unsigned) { job.PairWorker(); }, tick, opt.progress_interval_s);
   if (job.out_of_memory())
     return ResourceExhaustedError("out of memory computing pose features (" + std::to_string(job.feature_bytes(threads)) +
                                   " bytes planned); lower DistanceMatrixOptions::max_feature_bytes");

@@ -1,4 +1,4 @@
-#include "essgraph/util/chunk_file.h"
+#include "util/chunk_file.h"
 
 #include <cstring>
 

@@ -23,7 +23,7 @@
 
 #include "essgraph/data/dataset.h"
 #include "essgraph/data/skeleton.h"
-#include "essgraph/util/status.h"
+#include "essgraph/base/status.h"
 
 namespace essgraph {
 

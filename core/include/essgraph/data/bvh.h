@@ -23,7 +23,7 @@
 #include <vector>
 
 #include "essgraph/data/skeleton.h"
-#include "essgraph/util/status.h"
+#include "essgraph/base/status.h"
 
 namespace essgraph {
 

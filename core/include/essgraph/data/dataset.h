@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "essgraph/util/ids.h"
-#include "essgraph/util/status.h"
+#include "essgraph/base/status.h"
 
 namespace essgraph {
 

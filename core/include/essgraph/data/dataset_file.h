@@ -1,6 +1,6 @@
 // The compact binary form of a loaded dataset (".esd"), so that a restart never re-parses text.
 //
-// A chunk file (see chunk_file.h) with magic "ESGDSET1", version kDatasetFileVersion, and chunks:
+// A chunk file (see core/src/util/chunk_file.h) with magic "ESGDSET1", version kDatasetFileVersion, and chunks:
 //   "META": JSON: {"name", "source", "source_units", "source_up",
 //                  "clips": [{"name", "fps", "labels", "cyclic", "frames"}]}
 //   "TOPO": u32 num_vertices, u32 num_triangles, num_triangles * 3 u32 vertex indices
@@ -13,7 +13,7 @@
 #include <filesystem>
 
 #include "essgraph/data/dataset.h"
-#include "essgraph/util/status.h"
+#include "essgraph/base/status.h"
 
 namespace essgraph {
 

@@ -22,7 +22,7 @@
 #include <string>
 
 #include "essgraph/data/dataset.h"
-#include "essgraph/util/status.h"
+#include "essgraph/base/status.h"
 
 namespace essgraph {
 

@@ -7,7 +7,7 @@
 
 #include "essgraph/data/dataset.h"
 #include "essgraph/util/file_util.h"
-#include "essgraph/util/status.h"
+#include "essgraph/base/status.h"
 
 namespace essgraph {
 

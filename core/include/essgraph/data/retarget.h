@@ -26,7 +26,7 @@
 #include "essgraph/data/bvh.h"
 #include "essgraph/data/dataset.h"
 #include "essgraph/data/skeleton.h"
-#include "essgraph/util/status.h"
+#include "essgraph/base/status.h"
 
 namespace essgraph {
 

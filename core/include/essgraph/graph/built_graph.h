@@ -11,7 +11,7 @@
 #include "essgraph/graph/essential_graph.h"
 #include "essgraph/graph/graph_stats.h"
 #include "essgraph/graph/transitions.h"
-#include "essgraph/util/status.h"
+#include "essgraph/base/status.h"
 
 namespace essgraph {
 

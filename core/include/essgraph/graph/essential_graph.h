@@ -21,7 +21,7 @@
 #include <string>
 #include <vector>
 
-#include "essgraph/util/status.h"
+#include "essgraph/base/status.h"
 #include "essgraph/graph/transitions.h"
 
 namespace essgraph {

@@ -10,7 +10,7 @@
 #include "essgraph/data/dataset.h"
 #include "essgraph/graph/built_graph.h"
 #include "essgraph/graph/graph_stats.h"
-#include "essgraph/util/status.h"
+#include "essgraph/base/status.h"
 
 namespace essgraph {
 

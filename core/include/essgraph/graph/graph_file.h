@@ -1,6 +1,6 @@
 // The file of a built essential graph (".esg"; the graph itself: built_graph.h).
 //
-// The file is a chunk file (chunk_file.h) with magic "ESGGRAPH", version kGraphFileVersion:
+// The file is a chunk file (core/src/util/chunk_file.h) with magic "ESGGRAPH", version kGraphFileVersion:
 //   "META": JSON: {"dataset": name, "dataset_source": spec, "dataset_hash": 16 hex digits, "params": {"l_min", "l_max",
 //           "alpha", "alpha_relative", "distance_scale"}, "clip_frames": [...], "method",
 //           "timings_s": {...}, "stats": {...}, "baseline": {...}}
@@ -20,7 +20,7 @@
 #include <vector>
 
 #include "essgraph/graph/built_graph.h"
-#include "essgraph/util/status.h"
+#include "essgraph/base/status.h"
 
 namespace essgraph {
 

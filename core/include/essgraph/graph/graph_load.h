@@ -9,7 +9,7 @@
 #include "essgraph/data/dataset.h"
 #include "essgraph/graph/built_graph.h"
 #include "essgraph/graph/graph_build.h"
-#include "essgraph/util/status.h"
+#include "essgraph/base/status.h"
 
 namespace essgraph {
 

@@ -29,7 +29,7 @@
 
 #include "essgraph/data/dataset.h"
 #include "essgraph/util/ids.h"
-#include "essgraph/util/status.h"
+#include "essgraph/base/status.h"
 
 namespace essgraph {
 

@@ -41,11 +41,9 @@
 //    portable build (SSE2 on x86-64). Triangles it regularises (degenerate) or whose arguments leave its
 //    ranges go to the scalar form (kScalar, the original one-triangle-at-a-time code), which defines the
 //    result there. kScalar and the batched kernels agree to 1e-13 relative (tested).
-//  * Cost per frame (bench/interpolation_bench.cpp, one core, 10 002 V / 20 000 F, 2026-12-12): crane
-//    1.29 ms for edges + rhs + solve with AVX2 (0.87 ms closed form, 44 ns a triangle; portable 1.88 ms,
-//    scalar 3.25 ms; the 3x3 SVD / eigen-solver reference takes 26 ms) + 0.08 ms rhs + 0.33 ms solve;
-//    InterpolatePoses 1.39 ms; LinearInterpolate 0.06 ms. Tube: 1.53 ms (solve 0.55 ms). Frames are
-//    independent: parallelise across frames (the context is const and thread-safe).
+//  * Cost per frame: BENCHMARKS.md, "Interpolated frame" (bench/interpolation_bench.cpp: the closed form per
+//    triangle on each dispatch path, the right-hand side and the solve). Frames are independent:
+//    parallelise across frames (the context is const and thread-safe).
 //  * Measured on a closed capped tube (2 626 V, 5 248 F, radius 0.5 m, length 4 m) at lambda = 0.5 from the
 //    rest pose (tests/unit/interpolation_test.cpp): twist 0 -> 179 deg: volume geodesic 1.000, linear
 //    0.503 of rest, mean edge-length distortion against the ideal half twist 0.7% vs 13%; twist
@@ -67,7 +65,7 @@
 #include "essgraph/data/dataset.h"
 #include "essgraph/metric/pose_distance.h"
 #include "essgraph/synth/poisson.h"
-#include "essgraph/util/status.h"
+#include "essgraph/base/status.h"
 
 namespace essgraph {
 

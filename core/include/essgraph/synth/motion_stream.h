@@ -14,7 +14,7 @@
 #include "essgraph/data/dataset.h"
 #include "essgraph/graph/built_graph.h"
 #include "essgraph/synth/interpolation.h"
-#include "essgraph/util/status.h"
+#include "essgraph/base/status.h"
 #include "essgraph/synth/synthesis.h"
 
 namespace essgraph {

@@ -38,14 +38,12 @@
 // factor has fewer entries (counted symbolically). The crane capture keeps AMD (173k entries; nested
 // dissection 2.3x more); the long capped tube of the benchmark takes nested dissection (25% fewer).
 //
-// Cost (bench/interpolation_bench.cpp, one core, 10 002 vertices / 20 000 triangles, 2026-12-12). Create:
-// assembly + ordering + one sparse LDLT (Eigen::SimplicialLDLT), once per dataset: 16 ms on the crane,
-// 66-80 ms on the tube. A new constraint set: 5.3 ms (crane) / 16 ms (tube). Per frame: BuildRhs
-// 0.08 ms + Solve 0.33 ms (crane) / 0.55 ms (tube); Solve sweeps the LDLT factor once forward (by rows:
-// a copy of L by rows is kept) and once backward (by columns) for all three coordinates together, both
-// as dot products with two partial sums (3x faster than Eigen's column-by-column solve; on the crane
-// 0.44 -> 0.33 ms against the earlier forward scatter and single-chain sums).
-//
+// Cost: Create (assembly, ordering and one sparse LDLT, Eigen::SimplicialLDLT) runs once per dataset; a new
+// constraint set refactors; per frame BuildRhs + Solve run (BENCHMARKS.md, "Interpolated frame"). Solve
+// sweeps the LDLT factor once forward (by rows: a copy of L by rows is kept) and once backward (by columns)
+// for all three coordinates together, both as dot products with two partial sums, which is faster than
+// Eigen's column-by-column solve (measured by bench/interpolation_bench.cpp).
+
 // Threading and ownership. The solver owns copies of everything it needs (the triangles and per-triangle
 // reference data), independent of the Topology and FrameView it was built from. Every const member is
 // safe to call concurrently (the constraint cache is guarded by a mutex; the factorisations are shared
@@ -61,7 +59,7 @@
 #include <vector>
 
 #include "essgraph/data/dataset.h"
-#include "essgraph/util/status.h"
+#include "essgraph/base/status.h"
 
 namespace essgraph {
 

@@ -20,7 +20,7 @@
 #include "essgraph/synth/constraints.h"
 #include "essgraph/data/dataset.h"
 #include "essgraph/graph/built_graph.h"
-#include "essgraph/util/status.h"
+#include "essgraph/base/status.h"
 
 namespace essgraph {
 

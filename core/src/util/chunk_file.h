@@ -16,7 +16,7 @@
 #include <string>
 #include <vector>
 
-#include "essgraph/util/status.h"
+#include "essgraph/base/status.h"
 
 namespace essgraph {
 

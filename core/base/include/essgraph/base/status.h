@@ -1,6 +1,8 @@
-// One error vocabulary for all of essgraph. The codes are gRPC's codes (same names, same numbers), so
-// the server maps a core Status onto a grpc::Status without a lookup table. Everything in core that can
-// fail (I/O, parsing, validation) returns Status or StatusOr<T>; no exception leaves core's public API.
+// One error vocabulary for all of essgraph: core, the frame codec, the server and the clients. The codes
+// are gRPC's codes (same names, same numbers), so the server maps a Status onto a grpc::Status without a
+// lookup table. Everything that can fail (I/O, parsing, validation, decoding) returns Status or
+// StatusOr<T>; no exception leaves a public API. Header-only (target essgraph::base), so that the codec
+// and the thin clients share it without linking core.
 #pragma once
 
 #include <cassert>
@@ -30,7 +32,28 @@ enum class StatusCode : int {
   kUnauthenticated = 16,
 };
 
-const char* StatusCodeName(StatusCode code);
+constexpr const char* StatusCodeName(StatusCode code) {
+  switch (code) {
+    case StatusCode::kOk: return "OK";
+    case StatusCode::kCancelled: return "CANCELLED";
+    case StatusCode::kUnknown: return "UNKNOWN";
+    case StatusCode::kInvalidArgument: return "INVALID_ARGUMENT";
+    case StatusCode::kDeadlineExceeded: return "DEADLINE_EXCEEDED";
+    case StatusCode::kNotFound: return "NOT_FOUND";
+    case StatusCode::kAlreadyExists: return "ALREADY_EXISTS";
+    case StatusCode::kPermissionDenied: return "PERMISSION_DENIED";
+    case StatusCode::kResourceExhausted: return "RESOURCE_EXHAUSTED";
+    case StatusCode::kFailedPrecondition: return "FAILED_PRECONDITION";
+    case StatusCode::kAborted: return "ABORTED";
+    case StatusCode::kOutOfRange: return "OUT_OF_RANGE";
+    case StatusCode::kUnimplemented: return "UNIMPLEMENTED";
+    case StatusCode::kInternal: return "INTERNAL";
+    case StatusCode::kUnavailable: return "UNAVAILABLE";
+    case StatusCode::kDataLoss: return "DATA_LOSS";
+    case StatusCode::kUnauthenticated: return "UNAUTHENTICATED";
+  }
+  return "UNKNOWN";
+}
 
 class [[nodiscard]] Status {
  public:
@@ -42,9 +65,11 @@ class [[nodiscard]] Status {
   StatusCode code() const { return code_; }
   const std::string& message() const { return message_; }
   /// "INVALID_ARGUMENT: message", or "OK".
-  std::string ToString() const;
+  std::string ToString() const { return ok() ? "OK" : std::string(StatusCodeName(code_)) + ": " + message_; }
   /// Same code, "context: message".
-  Status WithContext(const std::string& context) const;
+  Status WithContext(const std::string& context) const {
+    return ok() ? *this : Status(code_, context + ": " + message_);
+  }
 
  private:
   StatusCode code_ = StatusCode::kOk;
