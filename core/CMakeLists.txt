@@ -12,7 +12,14 @@ add_library(essgraph_core STATIC
   src/data/bvh.cpp
   src/data/bvh_dataset.cpp
   src/data/retarget.cpp
-  src/data/body.cpp
+  src/data/body/body_parts.cpp
+  src/data/body/round_cone_field.cpp
+  src/data/body/marching_tetrahedra.cpp
+  src/data/body/relax.cpp
+  src/data/body/decimate.cpp
+  src/data/body/surface_check.cpp
+  src/data/body/skin_weights.cpp
+  src/data/body/body.cpp
   src/data/builtin.cpp
   src/metric/pose_distance.cpp
   src/metric/distance_matrix.cpp
