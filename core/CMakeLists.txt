@@ -20,7 +20,12 @@ add_library(essgraph_core STATIC
   src/data/body/surface_check.cpp
   src/data/body/skin_weights.cpp
   src/data/body/body.cpp
-  src/data/builtin.cpp
+  src/data/builtin/rig.cpp
+  src/data/builtin/feet.cpp
+  src/data/builtin/gait.cpp
+  src/data/builtin/jump.cpp
+  src/data/builtin/idle.cpp
+  src/data/builtin/builtin.cpp
   src/metric/pose_distance.cpp
   src/metric/distance_matrix.cpp
   src/graph/transitions.cpp
