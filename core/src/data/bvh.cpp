@@ -3,13 +3,14 @@
 #include "essgraph/data/bvh.h"
 
 #include <algorithm>
-#include <charconv>
 #include <cmath>
 #include <fstream>
 #include <limits>
 #include <optional>
 #include <sstream>
 #include <unordered_map>
+
+#include "util/text_number.h"
 
 namespace essgraph {
 namespace {
@@ -74,20 +75,8 @@ class Scanner {
   int line_ = 1;
 };
 
-std::optional<double> ParseNumber(std::string_view s) {
-  if (!s.empty() && s.front() == '+') s.remove_prefix(1);
-  double v = 0;
-  const auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
-  if (ec != std::errc() || ptr != s.data() + s.size()) return std::nullopt;
-  return v;
-}
-
-std::optional<std::uint32_t> ParseCount(std::string_view s) {
-  std::uint32_t v = 0;
-  const auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
-  if (ec != std::errc() || ptr != s.data() + s.size()) return std::nullopt;
-  return v;
-}
+std::optional<double> ParseNumber(std::string_view s) { return text_number::ParseNumber<double>(s); }
+std::optional<std::uint32_t> ParseCount(std::string_view s) { return text_number::ParseNumber<std::uint32_t>(s); }
 
 std::optional<BvhChannel> ParseChannel(std::string_view s) {
   static constexpr std::pair<std::string_view, BvhChannel> kNames[] = {

@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "essgraph/util/file_util.h"
+#include "util/text_number.h"
 
 namespace essgraph {
 namespace {
@@ -35,19 +36,14 @@ struct LineParser {
     skip_space();
     return p >= end;
   }
-  bool number(double& out) {
+  bool number(double& out) { return scan(out); }
+  bool integer(long long& out) { return scan(out); }
+  template <class T>
+  bool scan(T& out) {
     skip_space();
-    if (p < end && *p == '+') ++p;
-    auto [ptr, ec] = std::from_chars(p, end, out);
-    if (ec != std::errc() || ptr == p) return false;
-    p = ptr;
-    return true;
-  }
-  bool integer(long long& out) {
-    skip_space();
-    auto [ptr, ec] = std::from_chars(p, end, out);
-    if (ec != std::errc() || ptr == p) return false;
-    p = ptr;
+    const char* const next = text_number::ScanNumber(p, end, out);
+    if (!next) return false;
+    p = next;
     return true;
   }
 };

@@ -3,7 +3,6 @@
 #include "essgraph/data/retarget.h"
 
 #include <algorithm>
-#include <charconv>
 #include <cmath>
 #include <fstream>
 #include <limits>
@@ -13,6 +12,8 @@
 #include <sstream>
 #include <unordered_map>
 
+#include "util/text_number.h"
+
 namespace essgraph {
 namespace {
 
@@ -21,20 +22,21 @@ using Vec3 = Eigen::Vector3d;
 using Mat3 = Eigen::Matrix3d;
 
 // ---------------------------------------------------------------------------------------------------
-// Minimal OBJ reader: "v x y z" and "f a b c ..." (a = i, i/t, i//n or i/t/n; negative = relative).
+// Minimal OBJ reader for the template mesh: "v x y z" and "f a b c ..." (a = i, i/t, i//n or i/t/n;
+// negative = relative), polygons fanned into triangles.
+//
+// It is not mesh_io's ReadMeshFile, which reads animation frames, because the template needs what that
+// reader does not give: (1) positions in double precision (MeshFile holds float32 frames; rounding the
+// template's rest positions to float before the unit scale would change every retargeted vertex), and
+// (2) negative face indices counted back from the vertices read so far, the OBJ rule (ReadMeshFile
+// resolves them against the file's total, which is what frame files with trailing faces mean). Its
+// errors say "line N" and give the vertices read so far. Numbers go through the shared text_number
+// scanner; only the token and index rules are its own.
 
 struct ObjMesh {
   std::vector<Vec3> vertices;
   std::vector<Triangle> triangles;
 };
-
-std::optional<double> ToDouble(std::string_view s) {
-  if (!s.empty() && s.front() == '+') s.remove_prefix(1);
-  double v = 0;
-  const auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
-  if (ec != std::errc() || p != s.data() + s.size()) return std::nullopt;
-  return v;
-}
 
 std::vector<std::string_view> SplitWs(std::string_view line) {
   std::vector<std::string_view> out;
@@ -80,7 +82,7 @@ StatusOr<ObjMesh> ReadObj(const std::filesystem::path& path) {
       if (tok.size() < 4) return error("vertex needs 3 coordinates");
       Vec3 p;
       for (int k = 0; k < 3; ++k) {
-        const auto x = ToDouble(tok[1 + k]);
+        const auto x = text_number::ParseNumber<double>(tok[1 + k]);
         if (!x || !std::isfinite(*x)) return error("bad vertex coordinate '" + std::string(tok[1 + k]) + "'");
         p[k] = *x;
       }
@@ -90,10 +92,9 @@ StatusOr<ObjMesh> ReadObj(const std::filesystem::path& path) {
       poly.clear();
       for (std::size_t k = 1; k < tok.size(); ++k) {
         const std::string_view idx = tok[k].substr(0, tok[k].find('/'));
-        long long i = 0;
-        const auto [p, ec] = std::from_chars(idx.data(), idx.data() + idx.size(), i);
-        if (ec != std::errc() || p != idx.data() + idx.size() || i == 0)
-          return error("bad face index '" + std::string(tok[k]) + "'");
+        const std::optional<long long> parsed = text_number::ParseNumber<long long>(idx);
+        if (!parsed || *parsed == 0) return error("bad face index '" + std::string(tok[k]) + "'");
+        const long long i = *parsed;
         const long long n = static_cast<long long>(mesh.vertices.size());
         const long long zero_based = i > 0 ? i - 1 : n + i;
         if (zero_based < 0 || zero_based >= n)
