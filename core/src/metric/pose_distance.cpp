@@ -8,6 +8,7 @@
 #include <cmath>
 
 #include "util/cephes_math.h"
+#include "util/frame_math.h"
 
 namespace essgraph {
 namespace {
@@ -23,14 +24,6 @@ struct TriangleFrame {
   bool regularised = false;
 };
 
-Eigen::Vector3d AnyPerpendicular(const Eigen::Vector3d& unit) {
-  Eigen::Vector3d axis = Eigen::Vector3d::Zero();
-  Eigen::Index k = 0;
-  unit.cwiseAbs().minCoeff(&k);
-  axis[k] = 1;
-  return unit.cross(axis).normalized();
-}
-
 TriangleFrame MakeTriangleFrame(const Eigen::Vector3d& v1, const Eigen::Vector3d& v2, const Eigen::Vector3d& v3) {
   const Eigen::Vector3d e1 = v1 - v3, e2 = v2 - v3;
   TriangleFrame t;
@@ -39,7 +32,7 @@ TriangleFrame MakeTriangleFrame(const Eigen::Vector3d& v1, const Eigen::Vector3d
   t.p11 = std::max(len1, kDegenerateEdge);
   const Eigen::Vector3d c = q1.cross(e2);  // (e1 x e2) / |e1|: the normal times the height over e1
   const double h = c.norm();
-  const Eigen::Vector3d q3 = h > 0 ? Eigen::Vector3d(c / h) : AnyPerpendicular(q1);
+  const Eigen::Vector3d q3 = h > 0 ? Eigen::Vector3d(c / h) : frame_math::AnyPerpendicular(q1);
   const double h_min = kDegenerateDoubleArea / t.p11;
   t.p12 = e2.dot(q1);
   t.p22 = std::max(h, h_min);

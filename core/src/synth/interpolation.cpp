@@ -12,6 +12,7 @@
 #include <utility>
 
 #include "util/cephes_math.h"
+#include "util/frame_math.h"
 #include "synth/geodesic_kernel.h"
 
 namespace essgraph {
@@ -25,14 +26,6 @@ struct Frame {
   double p11, p12, p22;
 };
 
-Eigen::Vector3d AnyPerpendicular(const Eigen::Vector3d& unit) {
-  Eigen::Vector3d axis = Eigen::Vector3d::Zero();
-  Eigen::Index k = 0;
-  unit.cwiseAbs().minCoeff(&k);
-  axis[k] = 1;
-  return unit.cross(axis).normalized();
-}
-
 inline Frame MakeFrame(const Eigen::Vector3d& e1, const Eigen::Vector3d& e2) {
   Frame t;
   const double len1 = e1.norm();
@@ -40,7 +33,7 @@ inline Frame MakeFrame(const Eigen::Vector3d& e1, const Eigen::Vector3d& e2) {
   t.p11 = std::max(len1, kDegenerateEdge);
   const Eigen::Vector3d c = q1.cross(e2);
   const double h = c.norm();
-  const Eigen::Vector3d q3 = h > 0 ? Eigen::Vector3d(c / h) : AnyPerpendicular(q1);
+  const Eigen::Vector3d q3 = h > 0 ? Eigen::Vector3d(c / h) : frame_math::AnyPerpendicular(q1);
   t.p12 = e2.dot(q1);
   t.p22 = std::max(h, kDegenerateDoubleArea / t.p11);
   t.q.col(0) = q1;
