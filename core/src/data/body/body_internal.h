@@ -265,7 +265,6 @@ class HalfEdges {
   std::vector<std::uint32_t> out_;
 };
 
-
 /// Smallest angle (radians) of triangle pqr.
 double MinAngle(const Vector3d& p, const Vector3d& q, const Vector3d& r);
 

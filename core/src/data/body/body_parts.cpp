@@ -1,11 +1,11 @@
 // Joint names -> body parts, and what follows from them: default radii, stature, the arms-out bind
 // pose. Names follow the BVH conventions of CMU, Bandai-Namco, Mixamo and essgraph's own.
-#include "body_internal.h"
-
 #include <cctype>
 #include <initializer_list>
 #include <numbers>
 #include <string>
+
+#include "body_internal.h"
 
 namespace essgraph {
 namespace body_detail {

@@ -1,9 +1,9 @@
 // Decimation of the body mesh: topology-preserving shortest-edge collapses.
-#include "body_internal.h"
-
 #include <array>
 #include <iterator>
 #include <queue>
+
+#include "body_internal.h"
 
 namespace essgraph::body_detail {
 namespace {

@@ -1,8 +1,8 @@
 // Polygonisation of the body field: marching tetrahedra on the Freudenthal subdivision.
-#include "body_internal.h"
-
 #include <string>
 #include <unordered_map>
+
+#include "body_internal.h"
 
 namespace essgraph::body_detail {
 

@@ -1,7 +1,7 @@
 // Half-edge connectivity, edge flips and tangential relaxation onto the body field.
-#include "body_internal.h"
-
 #include <string>
+
+#include "body_internal.h"
 
 namespace essgraph::body_detail {
 namespace {

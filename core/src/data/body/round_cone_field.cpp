@@ -1,7 +1,7 @@
 // The bones of a pose as round cones, the surfaces the body field blends.
-#include "body_internal.h"
-
 #include <numbers>
+
+#include "body_internal.h"
 
 namespace essgraph::body_detail {
 

@@ -1,8 +1,8 @@
 // Closed-surface and genus-0 validation of triangle meshes.
-#include "body_internal.h"
-
 #include <numbers>
 #include <string>
+
+#include "body_internal.h"
 
 namespace essgraph {
 namespace {

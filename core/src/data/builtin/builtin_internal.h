@@ -39,7 +39,9 @@ constexpr double Deg(double d) { return d * kPi / 180.0; }
 inline Quaterniond RotX(double a) { return Quaterniond(Eigen::AngleAxisd(a, Vector3d::UnitX())); }
 inline Quaterniond RotY(double a) { return Quaterniond(Eigen::AngleAxisd(a, Vector3d::UnitY())); }
 inline Quaterniond RotZ(double a) { return Quaterniond(Eigen::AngleAxisd(a, Vector3d::UnitZ())); }
-inline Quaterniond RotAxis(double a, const Vector3d& axis) { return Quaterniond(Eigen::AngleAxisd(a, axis.normalized())); }
+inline Quaterniond RotAxis(double a, const Vector3d& axis) {
+  return Quaterniond(Eigen::AngleAxisd(a, axis.normalized()));
+}
 
 inline double Clamp01(double x) { return std::clamp(x, 0.0, 1.0); }
 inline double Smoothstep(double x) {
@@ -191,7 +193,6 @@ struct GaitParams {
   double turn = 0;  ///< heading change over the clip, radians (> 0: left)
 };
 
-
 FrameSpec GaitFrame(const Rig& rig, const GaitParams& g, const GroundPath& path, double t);
 GaitParams WalkParams();
 GaitParams RunParams();
@@ -214,7 +215,6 @@ struct JumpPlan {
 
   double flight() const { return landing - takeoff; }
 };
-
 
 /// Solves the take-off and landing heights (legs at 97.5% reach on raised heels) and the vertical
 /// take-off speed that joins them by a ballistic flight.

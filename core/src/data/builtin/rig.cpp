@@ -1,7 +1,7 @@
 // The built-in rig: skeleton, foot calibration on the body, two-bone leg IK, frame -> local joint poses.
-#include "builtin_internal.h"
-
 #include <string>
+
+#include "builtin_internal.h"
 
 namespace essgraph::builtin_detail {
 
