@@ -24,7 +24,12 @@ add_library(essgraph_core STATIC
   src/graph/graph_build.cpp
   src/graph/graph_load.cpp
   src/synth/constraints.cpp
-  src/synth/synthesis.cpp
+  src/synth/synthesis_index.cpp
+  src/synth/plan.cpp
+  src/synth/path_search.cpp
+  src/synth/pose_search.cpp
+  src/synth/plan_svg.cpp
+  src/synth/foot_sliding.cpp
   src/synth/poisson.cpp
   src/synth/interpolation.cpp
   src/synth/geodesic_kernel_portable.cpp
