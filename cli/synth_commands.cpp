@@ -14,6 +14,7 @@
 #include "essgraph/graph/graph_load.h"
 #include "essgraph/data/mesh_io.h"
 #include "essgraph/synth/motion_stream.h"
+#include "essgraph/synth/resolve_constraints.h"
 #include "essgraph/synth/synthesis.h"
 #include "progress.h"
 

@@ -1,9 +1,10 @@
 # essgraph-client: the thin client of the synthesis service (issue 5, item 4).
 #
 # THIN BY DESIGN: it links the wire contract (essgraph::proto), the Draco frame codec (essgraph::codec),
-# gRPC, nlohmann_json and CLI11, and NEVER essgraph::core (no Eigen, no OpenMesh, no method code). It
-# includes no header of core/include/essgraph: the only "essgraph/..." header it sees is the generated
-# "essgraph/v1/essgraph{.pb,.grpc.pb}.h". Do not add essgraph::core below; the check at the end of this
+# the constraint-file parser (essgraph::constraint_json, nlohmann_json only), gRPC, nlohmann_json and
+# CLI11, and NEVER essgraph::core (no Eigen, no OpenMesh, no method code). It includes no header of
+# core/include/essgraph: the "essgraph/..." headers it sees are the generated
+# "essgraph/v1/essgraph{.pb,.grpc.pb}.h" and "essgraph/constraint_json/constraint_json.h". Do not add essgraph::core below; the check at the end of this
 # file fails the configure if anything drags it in.
 
 # --- grpc.health.v1 stubs ----------------------------------------------------------------------------
@@ -44,7 +45,7 @@ add_library(essgraph_client_common STATIC ${CMAKE_CURRENT_SOURCE_DIR}/client_com
                                           ${CMAKE_CURRENT_SOURCE_DIR}/constraint_json.cpp)
 target_include_directories(essgraph_client_common PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>)
 target_link_libraries(essgraph_client_common PUBLIC essgraph::proto gRPC::grpc++
-                      PRIVATE nlohmann_json::nlohmann_json essgraph_warnings)
+                      PRIVATE essgraph::constraint_json essgraph_warnings)
 target_compile_features(essgraph_client_common PUBLIC cxx_std_20)
 
 # --- essgraph-client ---------------------------------------------------------------------------------

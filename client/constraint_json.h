@@ -1,7 +1,7 @@
 // The README's constraint files (the ones `essgraph synth --path / --poses` reads), parsed into the
-// request messages of essgraph.v1. The checks and messages mirror core's ParsePathJson / ParsePosesJson
-// (core/src/constraints.cpp) so a malformed file is refused before any connection, with the same words;
-// what needs the dataset (labels exist, frame ids in range, mesh topology) is checked by the server.
+// request messages of essgraph.v1 by the parser core uses too (essgraph::constraint_json), so a malformed
+// file is refused before any connection, with the same words; what needs the dataset (labels exist,
+// frame ids in range, mesh topology) is checked by the server.
 #pragma once
 
 #include <grpcpp/support/status.h>

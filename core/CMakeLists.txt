@@ -1,5 +1,8 @@
 # essgraph::core: the method, one folder per pipeline stage (data -> metric -> graph -> synth, with util
 # beneath them). Eigen and OpenMesh only; no gRPC, Protobuf, Draco or image code here.
+# The constraint-file parser, its own target so that the thin clients can link it without core.
+add_subdirectory(constraint_json)
+
 add_library(essgraph_core STATIC
   src/util/status.cpp
   src/util/file_util.cpp
@@ -24,6 +27,7 @@ add_library(essgraph_core STATIC
   src/graph/graph_build.cpp
   src/graph/graph_load.cpp
   src/synth/constraints.cpp
+  src/synth/resolve_constraints.cpp
   src/synth/synthesis_index.cpp
   src/synth/plan.cpp
   src/synth/path_search.cpp
@@ -39,7 +43,7 @@ add_library(essgraph::core ALIAS essgraph_core)
 target_include_directories(essgraph_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                          PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(essgraph_core
-  PUBLIC Eigen3::Eigen Threads::Threads
+  PUBLIC essgraph::constraint_json Eigen3::Eigen Threads::Threads
   PRIVATE OpenMeshCore nlohmann_json::nlohmann_json essgraph_warnings)
 target_compile_definitions(essgraph_core PRIVATE _USE_MATH_DEFINES)
 set_target_properties(essgraph_core PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -2,10 +2,12 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <atomic>
 #include <cmath>
 
 #include "essgraph/synth/constraints.h"
+#include "essgraph/synth/resolve_constraints.h"
 #include "essgraph/data/dataset_loader.h"
 #include "essgraph/data/dataset_file.h"
 #include "essgraph/graph/graph_file.h"
@@ -70,6 +72,25 @@ TEST(Constraints, BadConstraintsNameTheField) {
     ASSERT_FALSE(q.ok()) << c.json;
     EXPECT_TRUE(Has(q.status(), c.expect)) << q.status().ToString();
   }
+}
+
+TEST(Constraints, TheParserMeasuresThePathAsCoreDoes) {
+  // The parser's limits and core's default to_m use the same length, to the bit, on points whose
+  // segment lengths are not exact.
+  const std::string text = R"({"points": [[0.1, 0, 0.3], [1.7, 2, -0.9], [2.3, 0, 3.1], [-4.05, 1, 2.2]],
+      "behaviours": [{"label": "walk", "from_m": 0.5}]})";
+  auto p = ParsePathJson(text);
+  ASSERT_TRUE(p.ok()) << p.status().ToString();
+  std::vector<std::array<double, 3>> xyz;
+  for (const auto& q : p->points) xyz.push_back({q.x(), q.y(), q.z()});
+  EXPECT_EQ(constraint_json::HorizontalLength(xyz), p->length());
+  ASSERT_EQ(p->behaviours.size(), 1u);
+  EXPECT_EQ(p->behaviours[0].to_m, p->length());
+  auto q = ParsePosesJson(R"({"poses": [{"mesh": "pose.obj", "time_s": 1}]})");
+  ASSERT_TRUE(q.ok()) << q.status().ToString();
+  EXPECT_EQ(q->poses[0].frame, -1);  // resolved against a dataset by ResolvePoses
+  EXPECT_EQ(q->poses[0].mesh, "pose.obj");
+  EXPECT_DOUBLE_EQ(q->tolerance_s, 0.1);
 }
 
 TEST(FloorMotionTest, ComposesLikeRotationsAboutY) {

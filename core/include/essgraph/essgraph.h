@@ -31,5 +31,6 @@
 #include "essgraph/synth/interpolation.h"
 #include "essgraph/synth/motion_stream.h"
 #include "essgraph/synth/poisson.h"
+#include "essgraph/synth/resolve_constraints.h"
 #include "essgraph/synth/synthesis.h"
 

@@ -7,6 +7,7 @@
 #include <limits>
 #include <memory>
 
+#include "essgraph/synth/resolve_constraints.h"
 #include "synth/synthesis_internal.h"
 
 namespace essgraph {

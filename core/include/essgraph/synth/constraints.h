@@ -1,23 +1,25 @@
 // What a user asks for: a behavioural path to follow, or poses to reach at given times. Parsed from the
-// JSON documented in the README (the service's request carries the same fields) and validated against
-// a dataset, with errors that name the field.
+// JSON documented in the README by essgraph::constraint_json (the one parser, shared with the thin
+// clients; the service's request carries the same fields); checked against a dataset, and mesh poses
+// matched to frames, by resolve_constraints.h.
 #pragma once
 
 #include <Eigen/Core>
 #include <string>
 #include <vector>
 
-#include "essgraph/data/dataset.h"
+#include "essgraph/constraint_json/constraint_json.h"
 #include "essgraph/util/status.h"
 
 namespace essgraph {
 
-/// Caps that keep one request bounded (a path with 10^7 points is refused, not processed).
-inline constexpr std::size_t kMaxPathPoints = 100000;
-inline constexpr std::size_t kMaxBehaviours = 1000;
-inline constexpr std::size_t kMaxPoses = 1000;
-inline constexpr double kMaxPathLengthM = 10000.0;
-inline constexpr double kMaxDurationS = 3600.0;
+/// Caps that keep one request bounded (a path with 10^7 points is refused, not processed): the
+/// parser's, which the service applies to its requests too.
+using constraint_json::kMaxBehaviours;
+using constraint_json::kMaxDurationS;
+using constraint_json::kMaxPathLengthM;
+using constraint_json::kMaxPathPoints;
+using constraint_json::kMaxPoses;
 
 struct BehaviourInterval {
   std::string label;
@@ -55,10 +57,5 @@ struct PoseConstraint {
 /// INVALID_ARGUMENT naming the field for anything malformed, non-finite or over the caps.
 StatusOr<PathConstraint> ParsePathJson(const std::string& text);
 StatusOr<PoseConstraint> ParsePosesJson(const std::string& text);
-
-/// Checks a constraint against a dataset: labels exist in some clip, frames are in range, meshes (if
-/// any) are resolved to frames (relative to `base_dir`) by pose distance. Fills PoseTarget::frame.
-Status ValidatePath(const PathConstraint& path, const Dataset& ds);
-Status ResolvePoses(PoseConstraint& poses, const Dataset& ds, const std::string& base_dir = ".");
 
 }  // namespace essgraph

@@ -9,4 +9,5 @@
 #include "essgraph/synth/plan.h"
 #include "essgraph/synth/plan_report.h"
 #include "essgraph/synth/pose_search.h"
+#include "essgraph/synth/resolve_constraints.h"
 #include "essgraph/synth/synthesis_index.h"
