@@ -6,6 +6,8 @@ add_library(essgraph_base INTERFACE)
 add_library(essgraph::base ALIAS essgraph_base)
 target_include_directories(essgraph_base INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/base/include)
 target_compile_features(essgraph_base INTERFACE cxx_std_20)
+# The constraint-file parser, its own target so that the thin clients can link it without core.
+add_subdirectory(constraint_json)
 
 add_library(essgraph_core STATIC
   src/util/file_util.cpp
@@ -43,7 +45,13 @@ add_library(essgraph_core STATIC
   src/graph/graph_build.cpp
   src/graph/graph_load.cpp
   src/synth/constraints.cpp
-  src/synth/synthesis.cpp
+  src/synth/resolve_constraints.cpp
+  src/synth/synthesis_index.cpp
+  src/synth/plan.cpp
+  src/synth/path_search.cpp
+  src/synth/pose_search.cpp
+  src/synth/plan_svg.cpp
+  src/synth/foot_sliding.cpp
   src/synth/poisson.cpp
   src/synth/interpolation.cpp
   src/synth/geodesic_kernel_portable.cpp
@@ -53,7 +61,7 @@ add_library(essgraph::core ALIAS essgraph_core)
 target_include_directories(essgraph_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                          PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(essgraph_core
-  PUBLIC essgraph::base Eigen3::Eigen Threads::Threads
+  PUBLIC essgraph::base essgraph::constraint_json Eigen3::Eigen Threads::Threads
   PRIVATE OpenMeshCore nlohmann_json::nlohmann_json essgraph_warnings)
 target_compile_definitions(essgraph_core PRIVATE _USE_MATH_DEFINES)
 set_target_properties(essgraph_core PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -32,5 +32,6 @@
 #include "essgraph/synth/interpolation.h"
 #include "essgraph/synth/motion_stream.h"
 #include "essgraph/synth/poisson.h"
+#include "essgraph/synth/resolve_constraints.h"
 #include "essgraph/synth/synthesis.h"
 
