@@ -64,19 +64,19 @@ v1::MeshFormat MeshFormatFromName(const std::string& name) {
 }
 
 grpc::Status ParsePathText(const std::string& text, v1::PathConstraint* out) {
-  constraint_json::Parsed<constraint_json::Path> parsed = constraint_json::ParsePath(text);
-  if (!parsed.ok()) return InvalidArgument(parsed.error);
-  out->mutable_points_xyz()->Reserve(static_cast<int>(3 * parsed.value.points.size()));
-  for (const auto& q : parsed.value.points)
+  StatusOr<constraint_json::Path> parsed = constraint_json::ParsePath(text);
+  if (!parsed.ok()) return InvalidArgument(parsed.status().message());
+  out->mutable_points_xyz()->Reserve(static_cast<int>(3 * parsed->points.size()));
+  for (const auto& q : parsed->points)
     for (double v : q) out->add_points_xyz(v);
   const double length = HypotLength(*out);
-  for (const constraint_json::Behaviour& b : parsed.value.behaviours) {
+  for (const constraint_json::Behaviour& b : parsed->behaviours) {
     v1::BehaviourInterval* bi = out->add_behaviours();
     bi->set_label(b.label);
     bi->set_from_m(b.from_m);
     bi->set_to_m(b.to_m.value_or(length));
   }
-  if (parsed.value.speed_mps) out->set_speed_mps(*parsed.value.speed_mps);
+  if (parsed->speed_mps) out->set_speed_mps(*parsed->speed_mps);
   return grpc::Status::OK;
 }
 
@@ -87,11 +87,11 @@ grpc::Status ParsePosesText(const std::string& text, const std::string& base_dir
     grpc::Status st = ReadMesh(name, base_dir, &meshes.emplace_back());
     return st.ok() ? std::string() : st.error_message();
   };
-  constraint_json::Parsed<constraint_json::Poses> parsed = constraint_json::ParsePoses(text, read_mesh);
-  if (!parsed.ok()) return InvalidArgument(parsed.error);
-  if (parsed.value.tolerance_s) out->set_tolerance_s(*parsed.value.tolerance_s);
+  StatusOr<constraint_json::Poses> parsed = constraint_json::ParsePoses(text, read_mesh);
+  if (!parsed.ok()) return InvalidArgument(parsed.status().message());
+  if (parsed->tolerance_s) out->set_tolerance_s(*parsed->tolerance_s);
   std::size_t next_mesh = 0;
-  for (const constraint_json::Pose& p : parsed.value.poses) {
+  for (const constraint_json::Pose& p : parsed->poses) {
     v1::PoseTarget* t = out->add_poses();
     if (p.frame)
       t->set_frame(*p.frame);

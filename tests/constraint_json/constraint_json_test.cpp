@@ -19,29 +19,29 @@ struct Case {
 };
 
 TEST(ConstraintJson, ParsesThePathOfTheExamples) {
-  const Parsed<Path> r = ParsePath(R"({"points": [[0, 0, 0], [0, 0, 4], [2.5, 0, 8], [2.5, 0, 12]],
+  const StatusOr<Path> r = ParsePath(R"({"points": [[0, 0, 0], [0, 0, 4], [2.5, 0, 8], [2.5, 0, 12]],
       "behaviours": [{"label": "walk", "from_m": 0, "to_m": 4}, {"label": "run", "from_m": 4}], "speed_mps": 1.5})");
-  ASSERT_TRUE(r.ok()) << r.error;
-  ASSERT_EQ(r.value.points.size(), 4u);
-  EXPECT_EQ(r.value.points[2], (std::array<double, 3>{2.5, 0, 8}));
-  ASSERT_EQ(r.value.behaviours.size(), 2u);
-  EXPECT_EQ(r.value.behaviours[0].label, "walk");
-  EXPECT_EQ(r.value.behaviours[0].from_m, 0);
-  EXPECT_EQ(r.value.behaviours[0].to_m, 4.0);
-  EXPECT_EQ(r.value.behaviours[1].label, "run");
-  EXPECT_EQ(r.value.behaviours[1].from_m, 4);
-  EXPECT_FALSE(r.value.behaviours[1].to_m.has_value());  // the path's end, as the caller measures it
-  EXPECT_EQ(r.value.speed_mps, 1.5);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  ASSERT_EQ(r->points.size(), 4u);
+  EXPECT_EQ(r->points[2], (std::array<double, 3>{2.5, 0, 8}));
+  ASSERT_EQ(r->behaviours.size(), 2u);
+  EXPECT_EQ(r->behaviours[0].label, "walk");
+  EXPECT_EQ(r->behaviours[0].from_m, 0);
+  EXPECT_EQ(r->behaviours[0].to_m, 4.0);
+  EXPECT_EQ(r->behaviours[1].label, "run");
+  EXPECT_EQ(r->behaviours[1].from_m, 4);
+  EXPECT_FALSE(r->behaviours[1].to_m.has_value());  // the path's end, as the caller measures it
+  EXPECT_EQ(r->speed_mps, 1.5);
 }
 
 TEST(ConstraintJson, LeavesAbsentFieldsAbsent) {
-  const Parsed<Path> r = ParsePath(R"({"points": [[0, 0, 0], [3, 1, 4]]})");
-  ASSERT_TRUE(r.ok()) << r.error;
-  EXPECT_TRUE(r.value.behaviours.empty());
-  EXPECT_FALSE(r.value.speed_mps.has_value());
-  const Parsed<Poses> q = ParsePoses(R"({"poses": [{"frame": 3, "time_s": 0}]})");
-  ASSERT_TRUE(q.ok()) << q.error;
-  EXPECT_FALSE(q.value.tolerance_s.has_value());
+  const StatusOr<Path> r = ParsePath(R"({"points": [[0, 0, 0], [3, 1, 4]]})");
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_TRUE(r->behaviours.empty());
+  EXPECT_FALSE(r->speed_mps.has_value());
+  const StatusOr<Poses> q = ParsePoses(R"({"poses": [{"frame": 3, "time_s": 0}]})");
+  ASSERT_TRUE(q.ok()) << q.status().ToString();
+  EXPECT_FALSE(q->tolerance_s.has_value());
 }
 
 TEST(ConstraintJson, MeasuresTheHorizontalLength) {
@@ -52,18 +52,18 @@ TEST(ConstraintJson, MeasuresTheHorizontalLength) {
 }
 
 TEST(ConstraintJson, ParsesThePosesOfTheExamples) {
-  const Parsed<Poses> r = ParsePoses(R"({"poses": [{"frame": 20, "time_s": 0.0}, {"mesh": "pose.obj", "time_s": 2},
+  const StatusOr<Poses> r = ParsePoses(R"({"poses": [{"frame": 20, "time_s": 0.0}, {"mesh": "pose.obj", "time_s": 2},
       {"frame": 80, "time_s": 4.5}], "tolerance_s": 0.25})");
-  ASSERT_TRUE(r.ok()) << r.error;
-  ASSERT_EQ(r.value.poses.size(), 3u);
-  EXPECT_EQ(r.value.poses[0].frame, 20);
-  EXPECT_EQ(r.value.poses[0].time_s, 0.0);
-  EXPECT_FALSE(r.value.poses[1].frame.has_value());
-  EXPECT_EQ(r.value.poses[1].mesh, "pose.obj");
-  EXPECT_EQ(r.value.poses[1].time_s, 2.0);
-  EXPECT_EQ(r.value.poses[2].frame, 80);
-  EXPECT_EQ(r.value.poses[2].time_s, 4.5);
-  EXPECT_EQ(r.value.tolerance_s, 0.25);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  ASSERT_EQ(r->poses.size(), 3u);
+  EXPECT_EQ(r->poses[0].frame, 20);
+  EXPECT_EQ(r->poses[0].time_s, 0.0);
+  EXPECT_FALSE(r->poses[1].frame.has_value());
+  EXPECT_EQ(r->poses[1].mesh, "pose.obj");
+  EXPECT_EQ(r->poses[1].time_s, 2.0);
+  EXPECT_EQ(r->poses[2].frame, 80);
+  EXPECT_EQ(r->poses[2].time_s, 4.5);
+  EXPECT_EQ(r->tolerance_s, 0.25);
 }
 
 TEST(ConstraintJson, RefusesBadPathsWithTheseWords) {
@@ -102,12 +102,12 @@ TEST(ConstraintJson, RefusesBadPathsWithTheseWords) {
            {"{" + two + R"(, "speed_mps": true})", "path: speed_mps must be a number, got true"},
            {"{" + two + R"(, "speed_mps": -1})", "path: speed_mps must be in [0, 20]"},
            {"{" + two + R"(, "speed_mps": 20.5})", "path: speed_mps must be in [0, 20]"}}) {
-    const Parsed<Path> r = ParsePath(c.json);
-    EXPECT_EQ(r.error, c.message) << c.json.substr(0, 80);
+    const StatusOr<Path> r = ParsePath(c.json);
+    EXPECT_EQ(r.status().message(), c.message) << c.json.substr(0, 80);
   }
   std::string many = "{" + two + R"(, "behaviours": [)";
   for (std::size_t i = 0; i <= kMaxBehaviours; ++i) many += std::string(i ? "," : "") + R"({"label": "walk"})";
-  EXPECT_EQ(ParsePath(many + "]}").error, "path: too many behaviours");
+  EXPECT_EQ(ParsePath(many + "]}").status().message(), "path: too many behaviours");
 }
 
 TEST(ConstraintJson, RefusesBadPosesWithTheseWords) {
@@ -138,8 +138,8 @@ TEST(ConstraintJson, RefusesBadPosesWithTheseWords) {
            {R"({"poses": [{"frame": 1, "time_s": -1}]})", "poses: poses[0].time_s must be in [0, 3600.000000]"},
            {R"({"poses": [{"frame": 1, "time_s": 2}, {"frame": 2, "time_s": 2}]})",
             "poses: poses[1].time_s must be later than the previous pose's"}}) {
-    const Parsed<Poses> r = ParsePoses(c.json);
-    EXPECT_EQ(r.error, c.message) << c.json.substr(0, 80);
+    const StatusOr<Poses> r = ParsePoses(c.json);
+    EXPECT_EQ(r.status().message(), c.message) << c.json.substr(0, 80);
   }
 }
 
@@ -149,15 +149,15 @@ TEST(ConstraintJson, ChecksEachMeshWhenItsNameIsRead) {
     seen.emplace_back(i, mesh);
     return mesh == "missing.obj" ? std::string("cannot open missing.obj") : std::string();
   };
-  const Parsed<Poses> ok = ParsePoses(R"({"poses": [{"mesh": "a.obj", "time_s": 0}, {"frame": 2, "time_s": 1},
+  const StatusOr<Poses> ok = ParsePoses(R"({"poses": [{"mesh": "a.obj", "time_s": 0}, {"frame": 2, "time_s": 1},
       {"mesh": "b.off", "time_s": 2}]})", check);
-  ASSERT_TRUE(ok.ok()) << ok.error;
+  ASSERT_TRUE(ok.ok()) << ok.status().ToString();
   EXPECT_EQ(seen, (std::vector<std::pair<std::size_t, std::string>>{{0, "a.obj"}, {2, "b.off"}}));
   // The mesh's refusal comes before the pose's later fields are looked at (here a missing time_s).
-  EXPECT_EQ(ParsePoses(R"({"poses": [{"mesh": "missing.obj"}]})", check).error,
+  EXPECT_EQ(ParsePoses(R"({"poses": [{"mesh": "missing.obj"}]})", check).status().message(),
             "poses: poses[0].mesh: cannot open missing.obj");
   // Without a check the same file is refused for its time.
-  EXPECT_EQ(ParsePoses(R"({"poses": [{"mesh": "missing.obj"}]})").error, "poses: poses[0] needs 'time_s'");
+  EXPECT_EQ(ParsePoses(R"({"poses": [{"mesh": "missing.obj"}]})").status().message(), "poses: poses[0] needs 'time_s'");
 }
 
 }  // namespace

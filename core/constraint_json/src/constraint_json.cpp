@@ -96,49 +96,64 @@ double HorizontalLength(const std::vector<std::array<double, 3>>& points) {
   return length;
 }
 
-Parsed<Path> ParsePath(const std::string& text) {
-  Parsed<Path> r;
+namespace {
+
+/// The parsers below say why a text is refused as a message; the one code they use is INVALID_ARGUMENT.
+std::string PathError(const std::string& text, Path* out) {
   const json j = json::parse(text, nullptr, false);
-  if (j.is_discarded()) return {{}, "path: not valid JSON"};
-  if (!j.is_object()) return {{}, "path: expected a JSON object"};
-  if (!j.contains("points") || !j["points"].is_array()) return {{}, "path: 'points' must be an array"};
-  if (r.error = ParsePoints(j["points"], &r.value); !r.ok()) return r;
-  const double length = HorizontalLength(r.value.points);
-  if (!(length > 1e-6)) return {{}, "path: the points have no horizontal extent (length " + std::to_string(length) + " m)"};
+  if (j.is_discarded()) return "path: not valid JSON";
+  if (!j.is_object()) return "path: expected a JSON object";
+  if (!j.contains("points") || !j["points"].is_array()) return "path: 'points' must be an array";
+  if (std::string e = ParsePoints(j["points"], out); !e.empty()) return e;
+  const double length = HorizontalLength(out->points);
+  if (!(length > 1e-6)) return "path: the points have no horizontal extent (length " + std::to_string(length) + " m)";
   if (length > kMaxPathLengthM)
-    return {{}, "path: length " + std::to_string(length) + " m exceeds " + std::to_string(kMaxPathLengthM) + " m"};
+    return "path: length " + std::to_string(length) + " m exceeds " + std::to_string(kMaxPathLengthM) + " m";
   if (j.contains("behaviours"))
-    if (r.error = ParseBehaviours(j["behaviours"], length, &r.value); !r.ok()) return r;
+    if (std::string e = ParseBehaviours(j["behaviours"], length, out); !e.empty()) return e;
   if (j.contains("speed_mps")) {
     double speed = 0;
-    if (r.error = Number(j["speed_mps"], "path: speed_mps", &speed); !r.ok()) return r;
-    if (speed < 0 || speed > 20) return {{}, "path: speed_mps must be in [0, 20]"};
-    r.value.speed_mps = speed;
+    if (std::string e = Number(j["speed_mps"], "path: speed_mps", &speed); !e.empty()) return e;
+    if (speed < 0 || speed > 20) return "path: speed_mps must be in [0, 20]";
+    out->speed_mps = speed;
   }
-  return r;
+  return {};
 }
 
-Parsed<Poses> ParsePoses(const std::string& text, const MeshCheck& check_mesh) {
-  Parsed<Poses> r;
+std::string PosesError(const std::string& text, const MeshCheck& check_mesh, Poses* out) {
   const json j = json::parse(text, nullptr, false);
-  if (j.is_discarded()) return {{}, "poses: not valid JSON"};
+  if (j.is_discarded()) return "poses: not valid JSON";
   if (!j.is_object() || !j.contains("poses") || !j["poses"].is_array())
-    return {{}, "poses: expected {\"poses\": [...], \"tolerance_s\": ...}"};
+    return "poses: expected {\"poses\": [...], \"tolerance_s\": ...}";
   const json& ps = j["poses"];
-  if (ps.empty()) return {{}, "poses: 'poses' is empty"};
-  if (ps.size() > kMaxPoses) return {{}, "poses: at most " + std::to_string(kMaxPoses) + " poses"};
+  if (ps.empty()) return "poses: 'poses' is empty";
+  if (ps.size() > kMaxPoses) return "poses: at most " + std::to_string(kMaxPoses) + " poses";
   if (j.contains("tolerance_s")) {
     double tol = 0;
-    if (r.error = Number(j["tolerance_s"], "poses: tolerance_s", &tol); !r.ok()) return r;
-    if (tol < 0 || tol > 60) return {{}, "poses: tolerance_s must be in [0, 60]"};
-    r.value.tolerance_s = tol;
+    if (std::string e = Number(j["tolerance_s"], "poses: tolerance_s", &tol); !e.empty()) return e;
+    if (tol < 0 || tol > 60) return "poses: tolerance_s must be in [0, 60]";
+    out->tolerance_s = tol;
   }
   for (std::size_t i = 0; i < ps.size(); ++i) {
     Pose pose;
-    if (r.error = ParsePose(ps[i], i, check_mesh, r.value, &pose); !r.ok()) return r;
-    r.value.poses.push_back(std::move(pose));
+    if (std::string e = ParsePose(ps[i], i, check_mesh, *out, &pose); !e.empty()) return e;
+    out->poses.push_back(std::move(pose));
   }
-  return r;
+  return {};
+}
+
+}  // namespace
+
+StatusOr<Path> ParsePath(const std::string& text) {
+  Path path;
+  if (std::string e = PathError(text, &path); !e.empty()) return InvalidArgumentError(std::move(e));
+  return path;
+}
+
+StatusOr<Poses> ParsePoses(const std::string& text, const MeshCheck& check_mesh) {
+  Poses poses;
+  if (std::string e = PosesError(text, check_mesh, &poses); !e.empty()) return InvalidArgumentError(std::move(e));
+  return poses;
 }
 
 }  // namespace essgraph::constraint_json

@@ -56,24 +56,24 @@ double PathConstraint::project(const Eigen::Vector2d& p, double* distance) const
 }
 
 StatusOr<PathConstraint> ParsePathJson(const std::string& text) {
-  constraint_json::Parsed<constraint_json::Path> parsed = constraint_json::ParsePath(text);
-  if (!parsed.ok()) return InvalidArgumentError(std::move(parsed.error));
+  StatusOr<constraint_json::Path> parsed = constraint_json::ParsePath(text);
+  if (!parsed.ok()) return parsed.status();
   PathConstraint p;
-  p.points.reserve(parsed.value.points.size());
-  for (const auto& q : parsed.value.points) p.points.emplace_back(q[0], q[1], q[2]);
+  p.points.reserve(parsed->points.size());
+  for (const auto& q : parsed->points) p.points.emplace_back(q[0], q[1], q[2]);
   const double L = p.length();  // an absent to_m: the path's end
-  for (constraint_json::Behaviour& b : parsed.value.behaviours)
+  for (constraint_json::Behaviour& b : parsed->behaviours)
     p.behaviours.push_back({std::move(b.label), b.from_m, b.to_m.value_or(L)});
-  p.speed_mps = parsed.value.speed_mps.value_or(0.0);
+  p.speed_mps = parsed->speed_mps.value_or(0.0);
   return p;
 }
 
 StatusOr<PoseConstraint> ParsePosesJson(const std::string& text) {
-  constraint_json::Parsed<constraint_json::Poses> parsed = constraint_json::ParsePoses(text);
-  if (!parsed.ok()) return InvalidArgumentError(std::move(parsed.error));
+  StatusOr<constraint_json::Poses> parsed = constraint_json::ParsePoses(text);
+  if (!parsed.ok()) return parsed.status();
   PoseConstraint c;
-  c.tolerance_s = parsed.value.tolerance_s.value_or(c.tolerance_s);
-  for (constraint_json::Pose& t : parsed.value.poses) c.poses.push_back({t.frame.value_or(-1), std::move(t.mesh), t.time_s});
+  c.tolerance_s = parsed->tolerance_s.value_or(c.tolerance_s);
+  for (constraint_json::Pose& t : parsed->poses) c.poses.push_back({t.frame.value_or(-1), std::move(t.mesh), t.time_s});
   return c;
 }
 

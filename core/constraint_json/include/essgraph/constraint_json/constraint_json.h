@@ -13,6 +13,8 @@
 #include <string>
 #include <vector>
 
+#include "essgraph/base/status.h"
+
 namespace essgraph::constraint_json {
 
 /// Caps that keep one request bounded (a path with 10^7 points is refused, not processed).
@@ -21,15 +23,6 @@ inline constexpr std::size_t kMaxBehaviours = 1000;
 inline constexpr std::size_t kMaxPoses = 1000;
 inline constexpr double kMaxPathLengthM = 10000.0;
 inline constexpr double kMaxDurationS = 3600.0;
-
-/// A parsed value, or why there is none. Every refusal is an invalid argument, so a message is all it
-/// carries; each caller wraps it in its own status type (core's Status, the clients' grpc::Status).
-template <class T>
-struct Parsed {
-  T value{};
-  std::string error;  ///< empty when the text is accepted
-  bool ok() const { return error.empty(); }
-};
 
 struct Behaviour {
   std::string label;
@@ -57,10 +50,11 @@ struct Poses {
 /// Horizontal arc length of the points (x, z), the length the limits and the messages use.
 double HorizontalLength(const std::vector<std::array<double, 3>>& points);
 
+/// Refusals are INVALID_ARGUMENT with a message naming the field.
 /// {"points": [[x, y, z], ...], "behaviours": [{"label", "from_m", "to_m"}], "speed_mps"}: every field
 /// checked (types, finite numbers, the caps, 0 <= from_m < to_m, speed in [0, 20] m/s); a
 /// refusal names the field ("path: points[3] must be [x, y, z]").
-Parsed<Path> ParsePath(const std::string& text);
+StatusOr<Path> ParsePath(const std::string& text);
 
 /// Called with a mesh pose's file name as soon as the name is read, before the pose's later fields: a
 /// non-empty return refuses the file with "poses: poses[i].mesh: <return>". The clients read the mesh
@@ -70,6 +64,6 @@ using MeshCheck = std::function<std::string(std::size_t index, const std::string
 /// {"poses": [{"frame": f | "mesh": "file", "time_s": t}, ...], "tolerance_s": tol}: exactly one of
 /// frame (a non-negative integer) or mesh per pose, times in [0, kMaxDurationS] and increasing,
 /// tolerance in [0, 60] s; a refusal names the field.
-Parsed<Poses> ParsePoses(const std::string& text, const MeshCheck& check_mesh = nullptr);
+StatusOr<Poses> ParsePoses(const std::string& text, const MeshCheck& check_mesh = nullptr);
 
 }  // namespace essgraph::constraint_json
