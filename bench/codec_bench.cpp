@@ -110,11 +110,13 @@ double MaxErrUnordered(const std::vector<float>& in, const std::vector<float>& o
     const long mid = std::min(long(std::lower_bound(xs.begin(), xs.end(), p[0]) - xs.begin()), long(xs.size()) - 1);
     for (long k = mid; k >= 0 && xs[std::size_t(k)] >= p[0] - best; --k) {
       const float* v = &in[3 * order[std::size_t(k)]];
-      best = std::min(best, std::max({std::abs(double(v[0]) - p[0]), std::abs(double(v[1]) - p[1]), std::abs(double(v[2]) - p[2])}));
+      best = std::min(best, std::max({std::abs(double(v[0]) - p[0]), std::abs(double(v[1]) - p[1]),
+                                      std::abs(double(v[2]) - p[2])}));
     }
     for (long k = mid + 1; k < long(xs.size()) && xs[std::size_t(k)] <= p[0] + best; ++k) {
       const float* v = &in[3 * order[std::size_t(k)]];
-      best = std::min(best, std::max({std::abs(double(v[0]) - p[0]), std::abs(double(v[1]) - p[1]), std::abs(double(v[2]) - p[2])}));
+      best = std::min(best, std::max({std::abs(double(v[0]) - p[0]), std::abs(double(v[1]) - p[1]),
+                                      std::abs(double(v[2]) - p[2])}));
     }
     worst = std::max(worst, best);
   }
@@ -128,7 +130,8 @@ void SetCounters(benchmark::State& state, const BenchFrame& m, std::size_t bytes
   state.counters["bits_per_vertex"] = bpv;
   state.counters["ratio_vs_raw"] = 96.0 / bpv;
   state.counters["max_err_mm"] = max_err * 1000.0;
-  if (bits > 0) state.counters["bound_mm"] = codec::MaxQuantisationError(codec::QuantisationRange(m.xyz), bits) * 1000.0;
+  if (bits > 0)
+    state.counters["bound_mm"] = codec::MaxQuantisationError(codec::QuantisationRange(m.xyz), bits) * 1000.0;
   state.SetLabel(m.name);
 }
 

@@ -187,7 +187,8 @@ void BM_PoissonBuildRhs(benchmark::State& state) {
   const InterpolationContext* ctx = Context(int(state.range(0)));
   if (!c || !ctx) return state.SkipWithError(kNoData);
   std::vector<TriangleEdges> edges;
-  InterpolateTriangleEdges(*ctx, View(c->a), View(c->b), AlignForInterpolation(*ctx, View(c->a), View(c->b)), 0.37, edges);
+  InterpolateTriangleEdges(*ctx, View(c->a), View(c->b), AlignForInterpolation(*ctx, View(c->a), View(c->b)), 0.37,
+                           edges);
   PositionsXd rhs;
   for (auto _ : state) {
     ctx->solver.BuildRhs(edges, rhs);
@@ -201,7 +202,8 @@ void BM_PoissonSolve(benchmark::State& state) {
   const InterpolationContext* ctx = Context(int(state.range(0)));
   if (!c || !ctx) return state.SkipWithError(kNoData);
   std::vector<TriangleEdges> edges;
-  InterpolateTriangleEdges(*ctx, View(c->a), View(c->b), AlignForInterpolation(*ctx, View(c->a), View(c->b)), 0.37, edges);
+  InterpolateTriangleEdges(*ctx, View(c->a), View(c->b), AlignForInterpolation(*ctx, View(c->a), View(c->b)), 0.37,
+                           edges);
   PositionsXd rhs, x;
   ctx->solver.BuildRhs(edges, rhs);
   for (auto _ : state) {

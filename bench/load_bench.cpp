@@ -6,14 +6,13 @@
 
 #include <OpenMesh/Core/IO/MeshIO.hh>
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
-
 #include <cstdlib>
 #include <filesystem>
 
 #include "essgraph/data/dataset_file.h"
 #include "essgraph/data/dataset_loader.h"
-#include "essgraph/util/file_util.h"
 #include "essgraph/data/mesh_io.h"
+#include "essgraph/util/file_util.h"
 
 namespace {
 

@@ -157,11 +157,31 @@ void BM_DistanceMatrix(benchmark::State& state) {
 
 }  // namespace
 
-BENCHMARK(BM_PoseDistanceFast<double>)->Name("BM_PoseDistanceFast/double")->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond)->MinTime(1.0);
-BENCHMARK(BM_PoseDistanceFast<float>)->Name("BM_PoseDistanceFast/float")->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond)->MinTime(1.0);
+BENCHMARK(BM_PoseDistanceFast<double>)
+    ->Name("BM_PoseDistanceFast/double")
+    ->Arg(0)
+    ->Arg(1)
+    ->Unit(benchmark::kMicrosecond)
+    ->MinTime(1.0);
+BENCHMARK(BM_PoseDistanceFast<float>)
+    ->Name("BM_PoseDistanceFast/float")
+    ->Arg(0)
+    ->Arg(1)
+    ->Unit(benchmark::kMicrosecond)
+    ->MinTime(1.0);
 BENCHMARK(BM_PoseDistanceReference)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->MinTime(1.0);
-BENCHMARK(BM_PoseFeatures<double>)->Name("BM_PoseFeatures/double")->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond)->MinTime(0.5);
-BENCHMARK(BM_PoseFeatures<float>)->Name("BM_PoseFeatures/float")->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond)->MinTime(0.5);
+BENCHMARK(BM_PoseFeatures<double>)
+    ->Name("BM_PoseFeatures/double")
+    ->Arg(0)
+    ->Arg(1)
+    ->Unit(benchmark::kMicrosecond)
+    ->MinTime(0.5);
+BENCHMARK(BM_PoseFeatures<float>)
+    ->Name("BM_PoseFeatures/float")
+    ->Arg(0)
+    ->Arg(1)
+    ->Unit(benchmark::kMicrosecond)
+    ->MinTime(0.5);
 BENCHMARK(BM_DistanceMatrix)
     ->ArgNames({"crane", "threads", "budget_MB"})
     ->Args({0, 1, 0})

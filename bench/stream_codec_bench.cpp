@@ -43,10 +43,10 @@
 
 #include "codec/frame_codec.h"
 #include "essgraph/data/builtin.h"
-#include "essgraph/synth/constraints.h"
 #include "essgraph/data/dataset_file.h"
-#include "essgraph/graph/graph_load.h"
 #include "essgraph/graph/graph_file.h"
+#include "essgraph/graph/graph_load.h"
+#include "essgraph/synth/constraints.h"
 #include "essgraph/synth/motion_stream.h"
 #include "synth_session.h"
 
@@ -263,10 +263,11 @@ void BM_StreamEncode(benchmark::State& state) {
         if (!codec::QuantiseToGrid(plan.local[k], step, &q[0]).ok()) return state.SkipWithError("quantise");
         int order = 0;
         const bool second = !f.keyframe() && !prev_key && k >= 2;
-        const essgraph::Status st =
-            f.keyframe() ? codec::EncodeKeyframe(q[0], nv, opt, &enc)
-                         : codec::EncodeDelta(q[0], q[1], second ? std::span<const std::int32_t>(q[2]) : std::span<const std::int32_t>(),
-                                              nv, opt, &enc, &order);
+        const essgraph::Status st = f.keyframe() ? codec::EncodeKeyframe(q[0], nv, opt, &enc)
+                                                 : codec::EncodeDelta(q[0], q[1],
+                                                                      second ? std::span<const std::int32_t>(q[2])
+                                                                             : std::span<const std::int32_t>(),
+                                                                      nv, opt, &enc, &order);
         if (!st.ok()) return state.SkipWithError("encode");
         prev_key = f.keyframe();
       }
@@ -276,8 +277,8 @@ void BM_StreamEncode(benchmark::State& state) {
   std::size_t sent = 0;
   for (const v1::Frame& f : s.frames) sent += f.draco().size();
   if (bytes != sent) return state.SkipWithError("re-encoding gave other bytes than the server sent");
-  state.counters["per_frame"] =
-      benchmark::Counter(double(s.frames.size()), benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+  state.counters["per_frame"] = benchmark::Counter(
+      double(s.frames.size()), benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
   state.SetLabel(encoding == v1::FRAME_ENCODING_TEMPORAL_GRID ? "grid" : "seq");
 }
 
@@ -293,8 +294,8 @@ void BM_StreamDecode(benchmark::State& state) {
       if (!dec.Decode(Bytes(f), f.keyframe(), f.delta_order(), &xyz).ok()) return state.SkipWithError("decode");
     benchmark::DoNotOptimize(xyz.data());
   }
-  state.counters["per_frame"] =
-      benchmark::Counter(double(s.frames.size()), benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+  state.counters["per_frame"] = benchmark::Counter(
+      double(s.frames.size()), benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
   state.SetLabel(encoding == v1::FRAME_ENCODING_TEMPORAL_GRID ? "grid" : "seq");
 }
 
@@ -331,7 +332,8 @@ void BM_KeyframePolicy(benchmark::State& state) {
       const bool second = !key && !prev_key && k >= 2;
       const essgraph::Status st =
           key ? codec::EncodeKeyframe(q[0], nv, {}, &enc)
-              : codec::EncodeDelta(q[0], q[1], second ? std::span<const std::int32_t>(q[2]) : std::span<const std::int32_t>(), nv,
+              : codec::EncodeDelta(q[0], q[1],
+                                   second ? std::span<const std::int32_t>(q[2]) : std::span<const std::int32_t>(), nv,
                                    {}, &enc, &order);
       if (!st.ok()) return state.SkipWithError("encode");
       bytes += enc.bytes.size();
@@ -342,7 +344,8 @@ void BM_KeyframePolicy(benchmark::State& state) {
   }
   state.counters["bits_per_vertex"] = 8.0 * double(bytes) / double(s.frames.size()) / nv;
   state.counters["keyframes"] = keyframes;
-  static const char* names[] = {"server", "no segment-start rule", "interval 10", "interval 60", "interval 120", "no interval"};
+  static const char* names[] = {"server",      "no segment-start rule", "interval 10",
+                                "interval 60", "interval 120",          "no interval"};
   state.SetLabel(names[policy]);
 }
 

@@ -36,16 +36,16 @@
 #include <utility>
 #include <vector>
 
-#include "essgraph/synth/constraints.h"
 #include "essgraph/data/dataset_file.h"
 #include "essgraph/data/dataset_loader.h"
-#include "essgraph/util/file_util.h"
-#include "essgraph/graph/graph_load.h"
-#include "essgraph/graph/graph_file.h"
-#include "essgraph/synth/interpolation.h"
 #include "essgraph/data/mesh_io.h"
+#include "essgraph/graph/graph_file.h"
+#include "essgraph/graph/graph_load.h"
+#include "essgraph/synth/constraints.h"
+#include "essgraph/synth/interpolation.h"
 #include "essgraph/synth/motion_stream.h"
 #include "essgraph/synth/synthesis.h"
+#include "essgraph/util/file_util.h"
 
 namespace {
 
@@ -106,7 +106,8 @@ StatusOr<std::unique_ptr<Character>> LoadCharacter(const CharacterSource& src) {
   c->g = std::move(loaded->graph);
   ESSGRAPH_ASSIGN_OR_RETURN(c->idx, BuildSynthesisIndex(c->ds, c->g));
   const Dataset& cds = c->ds;  // the rest pose: the first frame of the first clip
-  ESSGRAPH_ASSIGN_OR_RETURN(InterpolationContext ctx, InterpolationContext::Create(cds.topology, cds.clips[0].frame(0)));
+  ESSGRAPH_ASSIGN_OR_RETURN(InterpolationContext ctx,
+                            InterpolationContext::Create(cds.topology, cds.clips[0].frame(0)));
   c->ctx = std::make_unique<InterpolationContext>(std::move(ctx));
   return c;
 }
@@ -130,8 +131,8 @@ const Character* Get(int which, std::string* error) {
 }
 
 std::string Describe(const Character& c) {
-  return c.ds.name + ": " + std::to_string(c.ds.num_vertices()) + " V, " + std::to_string(c.ds.topology.num_triangles()) +
-         " F, " + std::to_string(c.ds.num_frames()) + " frames";
+  return c.ds.name + ": " + std::to_string(c.ds.num_vertices()) + " V, " +
+         std::to_string(c.ds.topology.num_triangles()) + " F, " + std::to_string(c.ds.num_frames()) + " frames";
 }
 
 // ---- Requests ----
@@ -212,7 +213,8 @@ const std::vector<PathConstraint>& VariedBandai() {
         pts += ", [" + std::to_string(x) + ", 0, " + std::to_string(z) + "]";
       }
       const double walk = 0.4 * total;
-      v.push_back(ParseOrDie("{\"points\": [" + pts + "], \"behaviours\": [{\"label\": \"walk\", \"from_m\": 0, \"to_m\": " +
+      v.push_back(ParseOrDie("{\"points\": [" + pts +
+                             "], \"behaviours\": [{\"label\": \"walk\", \"from_m\": 0, \"to_m\": " +
                              std::to_string(walk) + "}, {\"label\": \"run\", \"from_m\": " + std::to_string(walk) +
                              ", \"to_m\": " + std::to_string(total + 1) + "}]}"));
     }
@@ -442,7 +444,9 @@ void BM_OfflineClip(benchmark::State& state) {
   state.counters["clip_s"] = clip_s / n;
   state.counters["blended"] = blended / n;
   state.counters["x_realtime"] = clip_s / wall_s;
-  state.SetLabel(Describe(*c) + (write == 0 ? ", no files" : write == 1 ? ", OBJ files (build tree)" : ", OBJ files (/dev/shm)"));
+  state.SetLabel(Describe(*c) + (write == 0   ? ", no files"
+                                 : write == 1 ? ", OBJ files (build tree)"
+                                              : ", OBJ files (/dev/shm)"));
 }
 
 }  // namespace
@@ -454,34 +458,57 @@ BENCHMARK(BM_StreamFrames)
     ->MinTime(1.0);
 BENCHMARK(BM_PlanPath30s)
     ->ArgName("budget_ms")
-    ->Arg(10)->Arg(25)->Arg(50)->Arg(100)->Arg(250)->Arg(1000)->Arg(2000)
+    ->Arg(10)
+    ->Arg(25)
+    ->Arg(50)
+    ->Arg(100)
+    ->Arg(250)
+    ->Arg(1000)
+    ->Arg(2000)
     ->Iterations(3)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 // Large budgets, once each: at 30 s the budget is no longer what stops the search (about 25 s here).
 BENCHMARK(BM_PlanPath30s)
     ->ArgName("budget_ms")
-    ->Arg(5000)->Arg(10000)->Arg(30000)
+    ->Arg(5000)
+    ->Arg(10000)
+    ->Arg(30000)
     ->Iterations(1)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 // 3 passes over the 16 paths: the counters are means over 48 plans (search_ms_max the max).
 BENCHMARK(BM_PlanBudgetSweep)
     ->ArgName("budget_ms")
-    ->Arg(10)->Arg(25)->Arg(50)->Arg(100)->Arg(250)->Arg(1000)
+    ->Arg(10)
+    ->Arg(25)
+    ->Arg(50)
+    ->Arg(100)
+    ->Arg(250)
+    ->Arg(1000)
     ->Iterations(3)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 BENCHMARK(BM_PlanBandaiSweep)
     ->ArgName("budget_ms")
-    ->Arg(10)->Arg(25)->Arg(50)->Arg(100)->Arg(250)->Arg(1000)->Arg(2000)
+    ->Arg(10)
+    ->Arg(25)
+    ->Arg(50)
+    ->Arg(100)
+    ->Arg(250)
+    ->Arg(1000)
+    ->Arg(2000)
     ->Iterations(1)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 BENCHMARK(BM_OfflineClip)
     ->ArgNames({"character", "budget_ms", "write"})
-    ->Args({kBuiltin, 50, 0})->Args({kBuiltin, 2000, 0})->Args({kBuiltin, 50, 1})->Args({kBuiltin, 50, 2})
-    ->Args({kBandai, 50, 0})->Args({kBandai, 2000, 0})
+    ->Args({kBuiltin, 50, 0})
+    ->Args({kBuiltin, 2000, 0})
+    ->Args({kBuiltin, 50, 1})
+    ->Args({kBuiltin, 50, 2})
+    ->Args({kBandai, 50, 0})
+    ->Args({kBandai, 2000, 0})
     ->Iterations(3)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();

@@ -2,8 +2,8 @@
 
 #include <CLI/CLI.hpp>
 
-#include "essgraph/data/dataset_loader.h"
 #include "essgraph/base/status.h"
+#include "essgraph/data/dataset_loader.h"
 
 namespace essgraph::cli {
 

@@ -1,16 +1,16 @@
-#include <nlohmann/json.hpp>
+#include <unistd.h>
 
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
 #include <memory>
-#include <unistd.h>
+#include <nlohmann/json.hpp>
 
 #include "commands.h"
 #include "essgraph/data/dataset_file.h"
-#include "essgraph/util/file_util.h"
 #include "essgraph/data/mesh_io.h"
+#include "essgraph/util/file_util.h"
 #include "render.h"
 
 namespace essgraph::cli {
@@ -78,9 +78,9 @@ void PrintInfo(const json& j) {
               j["triangles"].get<unsigned>(), j["frames"].get<unsigned>(), j["duration_s"].get<double>());
   const auto& b = j["bbox"];
   std::printf("  bounding box (m): [%.3f %.3f %.3f] .. [%.3f %.3f %.3f]  (source units %s, up %s)\n",
-              b["min"][0].get<double>(), b["min"][1].get<double>(), b["min"][2].get<double>(), b["max"][0].get<double>(),
-              b["max"][1].get<double>(), b["max"][2].get<double>(), j["source_units"].get<std::string>().c_str(),
-              j["source_up"].get<std::string>().c_str());
+              b["min"][0].get<double>(), b["min"][1].get<double>(), b["min"][2].get<double>(),
+              b["max"][0].get<double>(), b["max"][1].get<double>(), b["max"][2].get<double>(),
+              j["source_units"].get<std::string>().c_str(), j["source_up"].get<std::string>().c_str());
   const auto& t = j["topology"];
   std::printf("  topology: %s, %u edges, %u boundary, %u non-manifold, %u components, Euler characteristic %d\n",
               t["watertight"].get<bool>() ? "watertight" : "open", t["edges"].get<unsigned>(),
@@ -90,9 +90,9 @@ void PrintInfo(const json& j) {
   for (const auto& c : j["clips"]) {
     std::string labels;
     for (const auto& l : c["labels"]) labels += (labels.empty() ? "" : ",") + l.get<std::string>();
-    std::printf("  %-24s %7u %7.2f %8.2f %9.2f  %s%s\n", c["name"].get<std::string>().c_str(), c["frames"].get<unsigned>(),
-                c["fps"].get<double>(), c["duration_s"].get<double>(), c["root_path_m"].get<double>(), labels.c_str(),
-                c["cyclic"].get<bool>() ? " (cyclic)" : "");
+    std::printf("  %-24s %7u %7.2f %8.2f %9.2f  %s%s\n", c["name"].get<std::string>().c_str(),
+                c["frames"].get<unsigned>(), c["fps"].get<double>(), c["duration_s"].get<double>(),
+                c["root_path_m"].get<double>(), labels.c_str(), c["cyclic"].get<bool>() ? " (cyclic)" : "");
   }
 }
 

@@ -1,18 +1,17 @@
-#include <nlohmann/json.hpp>
-
 #include <chrono>
-#include <filesystem>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "commands.h"
+#include "essgraph/base/progress.h"
 #include "essgraph/data/dataset_file.h"
-#include "essgraph/util/file_util.h"
 #include "essgraph/graph/graph_file.h"
 #include "essgraph/graph/graph_load.h"
-#include "essgraph/base/progress.h"
+#include "essgraph/util/file_util.h"
 
 namespace essgraph::cli {
 namespace {
@@ -83,18 +82,22 @@ std::string GraphSvg(const BuiltGraph& g) {
   std::ostringstream s;
   s.setf(std::ios::fixed);
   s.precision(2);
-  s << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"980\" height=\"700\" font-family=\"sans-serif\" font-size=\"12\">\n"
+  s << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"980\" height=\"700\" font-family=\"sans-serif\" "
+       "font-size=\"12\">\n"
     << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
     << "<text x=\"40\" y=\"24\" font-size=\"15\">essential graph of " << g.dataset_name << ": N = " << n << ", "
-    << g.graph.edges.size() << " edges (" << 100 * g.stats.edge_fraction << "% of N^2), alpha = " << g.params.alpha_relative
-    << "</text>\n<g transform=\"translate(40,50)\">\n<rect width=\"600\" height=\"600\" fill=\"#fafafa\" stroke=\"#999\"/>\n";
+    << g.graph.edges.size() << " edges (" << 100 * g.stats.edge_fraction
+    << "% of N^2), alpha = " << g.params.alpha_relative
+    << "</text>\n<g transform=\"translate(40,50)\">\n<rect width=\"600\" height=\"600\" fill=\"#fafafa\" "
+       "stroke=\"#999\"/>\n";
   for (int r = 0; r < cells; ++r)
     for (int c = 0; c < cells; ++c) {
       const std::size_t k = std::size_t(r) * cells + c;
       if (count[k]) {
         const double t = std::sqrt(double(count[k]) / mx);
         s << "<rect x=\"" << c * cell << "\" y=\"" << r * cell << "\" width=\"" << cell << "\" height=\"" << cell
-          << "\" fill=\"rgb(" << int(255 - 225 * t) << "," << int(255 - 160 * t) << "," << int(255 - 60 * t) << ")\"/>\n";
+          << "\" fill=\"rgb(" << int(255 - 225 * t) << "," << int(255 - 160 * t) << "," << int(255 - 60 * t)
+          << ")\"/>\n";
       }
       if (orig[k])
         s << "<rect x=\"" << c * cell << "\" y=\"" << r * cell << "\" width=\"" << cell << "\" height=\"" << cell
@@ -129,8 +132,9 @@ std::string GraphSvg(const BuiltGraph& g) {
     y += 60;
   }
   s << "<rect y=\"" << y << "\" width=\"12\" height=\"12\" fill=\"#1f77b4\"/><text x=\"18\" y=\"" << y + 10
-    << "\">essential graph</text>\n<rect y=\"" << y + 18 << "\" width=\"12\" height=\"12\" fill=\"#ff7f0e\"/><text x=\"18\" y=\""
-    << y + 28 << "\">motion graph (Kovar 2002)</text>\n<rect y=\"" << y + 36
+    << "\">essential graph</text>\n<rect y=\"" << y + 18
+    << "\" width=\"12\" height=\"12\" fill=\"#ff7f0e\"/><text x=\"18\" y=\"" << y + 28
+    << "\">motion graph (Kovar 2002)</text>\n<rect y=\"" << y + 36
     << "\" width=\"12\" height=\"12\" fill=\"#d62728\" opacity=\"0.6\"/><text x=\"18\" y=\"" << y + 46
     << "\">original edges (left), transitions (blue)</text>\n</g>\n</svg>\n";
   return s.str();
@@ -158,8 +162,10 @@ void RegisterGraphCommands(CLI::App& app) {
     cmd->add_option("DATASET", *spec, "builtin, a manifest, a .esd file, a BVH file or a folder of frames")->required();
     AddLoadOptions(cmd, *load);
     cmd->add_option("--out", *out, "output graph file (.esg)")->required();
-    cmd->add_option("--lmin", opt->params.l_min, "shortest blended segment in frames (default 4)")->check(CLI::Range(1, 255));
-    cmd->add_option("--lmax", opt->params.l_max, "longest blended segment in frames (default 12)")->check(CLI::Range(1, 255));
+    cmd->add_option("--lmin", opt->params.l_min, "shortest blended segment in frames (default 4)")
+        ->check(CLI::Range(1, 255));
+    cmd->add_option("--lmax", opt->params.l_max, "longest blended segment in frames (default 12)")
+        ->check(CLI::Range(1, 255));
     cmd->add_option("--alpha", opt->params.alpha_relative,
                     "cost per frame of duration, as a fraction of the median pose distance (default 0.005)")
         ->check(CLI::PositiveNumber);
@@ -170,7 +176,7 @@ void RegisterGraphCommands(CLI::App& app) {
     cmd->add_flag("--reuse", *reuse, "keep --out if it already holds this dataset's graph with these parameters");
     cmd->callback([=] {
       if (opt->params.l_min > opt->params.l_max) return Fail(InvalidArgumentError("--lmin must not exceed --lmax"));
-      opt->method = *method == "dense" ? ApspMethod::kDense
+      opt->method = *method == "dense"          ? ApspMethod::kDense
                     : *method == "hidden_paths" ? ApspMethod::kHiddenPaths
                                                 : ApspMethod::kAuto;
       auto ds = LoadDataset(*spec, *load);
@@ -227,9 +233,9 @@ void RegisterGraphCommands(CLI::App& app) {
       const double dist_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       json rows = json::array();
       if (!*as_json)
-        std::printf("dataset %s: N = %u, distances in %.2f s\n  %8s %10s %9s %8s %10s %9s %9s %13s %8s\n", ds->name.c_str(),
-                    ds->num_frames(), dist_s, "alpha", "edges", "of N^2", "per node", "mean cost", "MG reach", "MG ratio",
-                    "method", "build s");
+        std::printf("dataset %s: N = %u, distances in %.2f s\n  %8s %10s %9s %8s %10s %9s %9s %13s %8s\n",
+                    ds->name.c_str(), ds->num_frames(), dist_s, "alpha", "edges", "of N^2", "per node", "mean cost",
+                    "MG reach", "MG ratio", "method", "build s");
       opt->progress = nullptr;
       for (double a : *alphas) {
         opt->params.alpha_relative = a;
@@ -250,16 +256,22 @@ void RegisterGraphCommands(CLI::App& app) {
                         {"essential_seconds", g->graph.build_seconds}});
         if (!*as_json)
           std::printf("  %8.4g %10llu %8.3f%% %8.1f %10.3f %8.1f%% %9.3f %13s %8.2f\n", a,
-                      static_cast<unsigned long long>(g->stats.edges), 100 * g->stats.edge_fraction, g->stats.edges_per_node,
-                      g->stats.mean_path_cost / g->params.distance_scale, 100 * g->baseline.reachable_fraction,
-                      g->baseline_cost_ratio, ApspMethodName(g->graph.method_used), build_s);
+                      static_cast<unsigned long long>(g->stats.edges), 100 * g->stats.edge_fraction,
+                      g->stats.edges_per_node, g->stats.mean_path_cost / g->params.distance_scale,
+                      100 * g->baseline.reachable_fraction, g->baseline_cost_ratio,
+                      ApspMethodName(g->graph.method_used), build_s);
       }
       if (*as_json)
-        std::cout << json{{"dataset", ds->name}, {"nodes", ds->num_frames()}, {"distance_seconds", dist_s}, {"rows", rows}}.dump(2)
+        std::cout << json{{"dataset", ds->name},
+                          {"nodes", ds->num_frames()},
+                          {"distance_seconds", dist_s},
+                          {"rows", rows}}
+                         .dump(2)
                   << "\n";
       else
-        std::printf("  (mean cost: essential shortest paths in units of the median pose distance; MG reach: pairs the\n"
-                    "   motion graph connects; MG ratio: its path cost / the essential one on those pairs)\n");
+        std::printf(
+            "  (mean cost: essential shortest paths in units of the median pose distance; MG reach: pairs the\n"
+            "   motion graph connects; MG ratio: its path cost / the essential one on those pairs)\n");
     });
   }
   {

@@ -1,7 +1,6 @@
 // essgraph: the offline command-line tool. Errors go to stderr with a non-zero exit code (1: the
 // operation failed, 2: the command line is wrong).
 #include <CLI/CLI.hpp>
-
 #include <cstdio>
 #include <iostream>
 

@@ -27,9 +27,15 @@ void PutChunk(std::vector<std::uint8_t>& out, const char* type, const std::vecto
   PutBE32(out, static_cast<std::uint32_t>(crc));
 }
 
-const std::array<std::array<std::uint8_t, 3>, 10> kPalette = {{{31, 119, 180}, {255, 127, 14}, {44, 160, 44},
-                                                               {214, 39, 40}, {148, 103, 189}, {140, 86, 75},
-                                                               {227, 119, 194}, {127, 127, 127}, {188, 189, 34},
+const std::array<std::array<std::uint8_t, 3>, 10> kPalette = {{{31, 119, 180},
+                                                               {255, 127, 14},
+                                                               {44, 160, 44},
+                                                               {214, 39, 40},
+                                                               {148, 103, 189},
+                                                               {140, 86, 75},
+                                                               {227, 119, 194},
+                                                               {127, 127, 127},
+                                                               {188, 189, 34},
                                                                {23, 190, 207}}};
 
 std::string Hex(const std::array<std::uint8_t, 3>& c) {
@@ -168,9 +174,11 @@ std::string TrajectoriesSvg(const Dataset& ds) {
   std::ostringstream s;
   s.setf(std::ios::fixed);
   s.precision(1);
-  s << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << w << "\" height=\"" << h << "\" viewBox=\"0 0 " << w << ' '
-    << h << "\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n";
-  s << "<text x=\"20\" y=\"20\" font-size=\"14\">" << ds.name << ": root trajectories seen from above (x right, z down; grid 1 m)</text>\n";
+  s << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << w << "\" height=\"" << h << "\" viewBox=\"0 0 " << w
+    << ' ' << h
+    << "\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n";
+  s << "<text x=\"20\" y=\"20\" font-size=\"14\">" << ds.name
+    << ": root trajectories seen from above (x right, z down; grid 1 m)</text>\n";
   for (double g = std::ceil(lo.x()); g <= hi.x(); g += 1)
     s << "<line x1=\"" << X(g) << "\" y1=\"" << Y(lo.y()) << "\" x2=\"" << X(g) << "\" y2=\"" << Y(hi.y())
       << "\" stroke=\"#e6e6e6\"/>\n";
@@ -182,7 +190,8 @@ std::string TrajectoriesSvg(const Dataset& ds) {
     const auto& t = tracks[c];
     s << "<polyline fill=\"none\" stroke=\"" << col << "\" stroke-width=\"2\" points=\"";
     for (const auto& p : t) s << X(p.x()) << ',' << Y(p.y()) << ' ';
-    s << "\"/>\n<circle cx=\"" << X(t.front().x()) << "\" cy=\"" << Y(t.front().y()) << "\" r=\"4\" fill=\"" << col << "\"/>\n";
+    s << "\"/>\n<circle cx=\"" << X(t.front().x()) << "\" cy=\"" << Y(t.front().y()) << "\" r=\"4\" fill=\"" << col
+      << "\"/>\n";
     if (t.size() >= 2) {
       Eigen::Vector2d d = t.back() - t[t.size() - 2];
       for (std::size_t k = t.size() - 2; d.norm() < 1e-6 && k > 0; --k) d = t.back() - t[k - 1];

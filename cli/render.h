@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "essgraph/data/dataset.h"
 #include "essgraph/base/status.h"
+#include "essgraph/data/dataset.h"
 
 namespace essgraph {
 
@@ -25,12 +25,12 @@ std::vector<std::uint8_t> EncodePng(const Image& img);
 Status WritePng(const std::filesystem::path& path, const Image& img);
 
 struct FilmstripOptions {
-  int frames = 6;             ///< frames sampled evenly over the clip
-  int tile_width = 240;       ///< pixels per frame
+  int frames = 6;        ///< frames sampled evenly over the clip
+  int tile_width = 240;  ///< pixels per frame
   int tile_height = 360;
   double azimuth_deg = 30.0;  ///< camera turned about +Y from the +Z (front) view
   double elevation_deg = 12.0;
-  bool follow_root = true;    ///< centre each frame on its own centroid (else one shared camera)
+  bool follow_root = true;  ///< centre each frame on its own centroid (else one shared camera)
 };
 
 /// Renders `clip` as a row of frames, each one shaded with a light from the camera side. Every tile

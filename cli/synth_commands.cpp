@@ -1,22 +1,21 @@
-#include <nlohmann/json.hpp>
-
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 
 #include "commands.h"
-#include "essgraph/synth/constraints.h"
+#include "essgraph/base/progress.h"
 #include "essgraph/data/dataset_file.h"
-#include "essgraph/util/file_util.h"
+#include "essgraph/data/mesh_io.h"
 #include "essgraph/graph/graph_file.h"
 #include "essgraph/graph/graph_load.h"
-#include "essgraph/data/mesh_io.h"
+#include "essgraph/synth/constraints.h"
 #include "essgraph/synth/motion_stream.h"
 #include "essgraph/synth/resolve_constraints.h"
 #include "essgraph/synth/synthesis.h"
-#include "essgraph/base/progress.h"
+#include "essgraph/util/file_util.h"
 
 namespace essgraph::cli {
 namespace {
@@ -25,8 +24,8 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 struct SynthArgs {
-  std::string source;  ///< a graph file (.esg) or a dataset spec
-  std::string dataset; ///< override the dataset of a graph file
+  std::string source;   ///< a graph file (.esg) or a dataset spec
+  std::string dataset;  ///< override the dataset of a graph file
   LoadOptions load;
   std::string path_file, poses_file, out, format = "obj";
   double budget_ms = 50;
@@ -42,7 +41,8 @@ Status LoadInputs(const SynthArgs& a, Dataset& ds, BuiltGraph& g) {
   if (is_graph) {
     ESSGRAPH_ASSIGN_OR_RETURN(g, ReadGraphFile(a.source));
     const std::string spec = a.dataset.empty() ? g.dataset_source : a.dataset;
-    if (spec.empty()) return InvalidArgumentError(a.source + " does not say which dataset it was built from: pass --dataset");
+    if (spec.empty())
+      return InvalidArgumentError(a.source + " does not say which dataset it was built from: pass --dataset");
     ESSGRAPH_ASSIGN_OR_RETURN(ds, LoadDataset(spec, a.load));
     return CheckGraphMatchesDataset(g, ds, g.params).WithContext(a.source);
   }
@@ -77,8 +77,10 @@ json SegmentsJson(const Plan& plan) {
 
 void RegisterSynthCommands(CLI::App& app) {
   auto a = std::make_shared<SynthArgs>();
-  CLI::App* cmd = app.add_subcommand("synth", "synthesise motion along a path or through poses; write frames, report.json and a picture");
-  cmd->add_option("GRAPH_OR_DATASET", a->source, "a graph file (.esg from `essgraph graph build`) or a dataset")->required();
+  CLI::App* cmd = app.add_subcommand(
+      "synth", "synthesise motion along a path or through poses; write frames, report.json and a picture");
+  cmd->add_option("GRAPH_OR_DATASET", a->source, "a graph file (.esg from `essgraph graph build`) or a dataset")
+      ->required();
   cmd->add_option("--dataset", a->dataset, "with a graph file: load this dataset instead of the one it names");
   AddLoadOptions(cmd, a->load);
   auto* path_opt = cmd->add_option("--path", a->path_file, "path constraint JSON (see README)");
@@ -87,7 +89,8 @@ void RegisterSynthCommands(CLI::App& app) {
   cmd->add_option("--out", a->out, "output folder")->required();
   cmd->add_option("--format", a->format, "obj or ply")->check(CLI::IsMember({"obj", "ply"}));
   cmd->add_flag("--plant-feet", a->plant_feet,
-                "also pin the foot planted through each blend (no clear further gain, a factorisation per foot; see docs/synthesis.md)");
+                "also pin the foot planted through each blend (no clear further gain, a factorisation per foot; see "
+                "docs/synthesis.md)");
   cmd->add_flag("--no-foot-align", a->no_foot_align,
                 "do not align transitions on the planted foot (to measure what it does; see docs/synthesis.md)");
   cmd->add_option("--budget-ms", a->budget_ms,
@@ -95,7 +98,8 @@ void RegisterSynthCommands(CLI::App& app) {
                   "machine (default 50, as the service's)")
       ->check(CLI::PositiveNumber);
   cmd->callback([a] {
-    if (a->path_file.empty() == a->poses_file.empty()) return Fail(InvalidArgumentError("give exactly one of --path or --poses"));
+    if (a->path_file.empty() == a->poses_file.empty())
+      return Fail(InvalidArgumentError("give exactly one of --path or --poses"));
     std::error_code ec;
     fs::create_directories(a->out, ec);
     Dataset ds;
@@ -141,7 +145,8 @@ void RegisterSynthCommands(CLI::App& app) {
       if (!f.ok()) return Fail(f.status());
       char name[32];
       std::snprintf(name, sizeof name, "frame_%05u%s", f->index, MeshFormatExtension(*fmt));
-      if (Status st = writer.Write(fs::path(a->out) / name, FrameView(f->positions.data(), f->positions.rows(), 3), Sync::kNo);
+      if (Status st =
+              writer.Write(fs::path(a->out) / name, FrameView(f->positions.data(), f->positions.rows(), 3), Sync::kNo);
           !st.ok())
         return Fail(st);
       bar.update(f->index + 1, stream->size());
@@ -181,16 +186,23 @@ void RegisterSynthCommands(CLI::App& app) {
                          {"transition_contact_frames", blend_contact_frames},
                          {"segments", SegmentsJson(p)}};
     if (Status st = AtomicWriteFile(fs::path(a->out) / "report.json", report.dump(2) + "\n"); !st.ok()) return Fail(st);
-    if (Status st = AtomicWriteFile(fs::path(a->out) / "trajectory.svg", PlanSvg(ds, g, *idx, p, path ? &*path : nullptr)); !st.ok())
+    if (Status st =
+            AtomicWriteFile(fs::path(a->out) / "trajectory.svg", PlanSvg(ds, g, *idx, p, path ? &*path : nullptr));
+        !st.ok())
       return Fail(st);
-    std::printf("synthesised %u frames (%.1f s) of %s: cost %.3f, path error mean %.3f m / max %.3f m, timing error max %.0f frames, %s, search %.0f ms, frames %.0f ms\n",
-                p.frames, p.frames / idx->fps, ds.name.c_str(), p.cost, p.path_error_mean_m, p.path_error_max_m,
-                p.timing_error_max_frames, p.optimal ? "optimal" : "best within budget", p.search_ms, synth_ms);
+    std::printf(
+        "synthesised %u frames (%.1f s) of %s: cost %.3f, path error mean %.3f m / max %.3f m, timing error max %.0f "
+        "frames, %s, search %.0f ms, frames %.0f ms\n",
+        p.frames, p.frames / idx->fps, ds.name.c_str(), p.cost, p.path_error_mean_m, p.path_error_max_m,
+        p.timing_error_max_frames, p.optimal ? "optimal" : "best within budget", p.search_ms, synth_ms);
     if (p.path_remaining_m > 0)
-      std::printf("the plan ends %.2f m short of the path's end (deviation measured over what it did)\n", p.path_remaining_m);
-    std::printf("foot sliding %.2f cm per contact frame (%u contact frames); in transitions %.2f cm (%u frames); planted feet %s, junctions %s on them\n",
-                sliding, contact_frames, blend_sliding, blend_contact_frames, sopt.plant_feet ? "pinned" : "not pinned",
-                a->no_foot_align ? "not aligned" : "aligned");
+      std::printf("the plan ends %.2f m short of the path's end (deviation measured over what it did)\n",
+                  p.path_remaining_m);
+    std::printf(
+        "foot sliding %.2f cm per contact frame (%u contact frames); in transitions %.2f cm (%u frames); planted feet "
+        "%s, junctions %s on them\n",
+        sliding, contact_frames, blend_sliding, blend_contact_frames, sopt.plant_feet ? "pinned" : "not pinned",
+        a->no_foot_align ? "not aligned" : "aligned");
     std::printf("wrote %s/frame_*.%s, report.json, trajectory.svg\n", a->out.c_str(), a->format.c_str());
   });
 }

@@ -4,7 +4,6 @@
 // Exit codes: 0 success (health: SERVING), 1 the operation failed ("essgraph-client: error: CODE:
 // message" on stderr, CODE the gRPC status name), 2 the command line is wrong.
 #include <CLI/CLI.hpp>
-
 #include <functional>
 #include <memory>
 
@@ -41,14 +40,16 @@ void AddStats(CLI::App& app, const ConnectionOptions& conn, Action& action) {
 
 void AddHealth(CLI::App& app, const ConnectionOptions& conn, Action& action) {
   auto service = std::make_shared<std::string>();
-  CLI::App* cmd = app.add_subcommand("health", "grpc.health.v1 check: prints SERVING or NOT_SERVING; exit 0 only when SERVING");
+  CLI::App* cmd =
+      app.add_subcommand("health", "grpc.health.v1 check: prints SERVING or NOT_SERVING; exit 0 only when SERVING");
   cmd->add_option("--service", *service, "service name (default: the whole server, \"\")");
   cmd->callback([&conn, &action, service] { action = [&conn, service] { return RunHealth(conn, *service); }; });
 }
 
 void AddSynth(CLI::App& app, const ConnectionOptions& conn, Action& action) {
   auto a = std::make_shared<SynthArgs>();
-  CLI::App* cmd = app.add_subcommand("synth", "stream a clip along a path or through poses; write frames, report.json, trajectory.svg");
+  CLI::App* cmd = app.add_subcommand(
+      "synth", "stream a clip along a path or through poses; write frames, report.json, trajectory.svg");
   cmd->add_option("--dataset", a->dataset, "dataset name on the server (see `datasets`)")->required();
   CLI::Option_group* constraint = cmd->add_option_group("constraint", "exactly one of --path or --poses");
   constraint->add_option("--path", a->path_file, "path constraint JSON (README \"Constraint files\")");

@@ -33,7 +33,7 @@ inline grpc::Status DecodeFrame(codec::FrameStreamDecoder& decoder, const essgra
                                 std::vector<float>* xyz) {
   const std::string& d = frame.draco();
   const essgraph::Status st = decoder.Decode(std::span(reinterpret_cast<const std::uint8_t*>(d.data()), d.size()),
-                                               frame.keyframe(), frame.delta_order(), xyz);
+                                             frame.keyframe(), frame.delta_order(), xyz);
   if (!st.ok()) return DataLoss("frame " + std::to_string(frame.index()) + ": " + st.message());
   return grpc::Status::OK;
 }

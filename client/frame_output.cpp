@@ -39,7 +39,8 @@ std::string ObjText(std::span<const float> xyz, std::span<const std::uint32_t> t
     out.append(buf, static_cast<std::size_t>(n));
   }
   for (std::size_t t = 0; t + 2 < triangles.size(); t += 3) {
-    const int n = std::snprintf(buf, sizeof buf, "f %u %u %u\n", triangles[t] + 1, triangles[t + 1] + 1, triangles[t + 2] + 1);
+    const int n =
+        std::snprintf(buf, sizeof buf, "f %u %u %u\n", triangles[t] + 1, triangles[t + 1] + 1, triangles[t + 2] + 1);
     out.append(buf, static_cast<std::size_t>(n));
   }
   return out;
@@ -47,7 +48,8 @@ std::string ObjText(std::span<const float> xyz, std::span<const std::uint32_t> t
 
 std::string PlyBytes(std::span<const float> xyz, std::span<const std::uint32_t> triangles) {
   const std::size_t faces = triangles.size() / 3;
-  std::string out = "ply\nformat binary_little_endian 1.0\ncomment essgraph\nelement vertex " + std::to_string(xyz.size() / 3) +
+  std::string out = "ply\nformat binary_little_endian 1.0\ncomment essgraph\nelement vertex " +
+                    std::to_string(xyz.size() / 3) +
                     "\nproperty float x\nproperty float y\nproperty float z\nelement face " + std::to_string(faces) +
                     "\nproperty list uchar int vertex_indices\nend_header\n";
   out.reserve(out.size() + xyz.size() * 4 + faces * 13);

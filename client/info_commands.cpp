@@ -1,7 +1,6 @@
 // essgraph-client datasets / stats / health: one unary call each, printed as text or JSON.
-#include <nlohmann/json.hpp>
-
 #include <cstdio>
+#include <nlohmann/json.hpp>
 #include <string>
 
 #include "commands.h"
@@ -17,10 +16,14 @@ using nlohmann::json;
 
 const char* GraphStateName(v1::GraphState s) {
   switch (s) {
-    case v1::GRAPH_STATE_BUILDING: return "building";
-    case v1::GRAPH_STATE_READY: return "ready";
-    case v1::GRAPH_STATE_FAILED: return "failed";
-    default: return "unspecified";
+    case v1::GRAPH_STATE_BUILDING:
+      return "building";
+    case v1::GRAPH_STATE_READY:
+      return "ready";
+    case v1::GRAPH_STATE_FAILED:
+      return "failed";
+    default:
+      return "unspecified";
   }
 }
 
@@ -97,10 +100,14 @@ json StatsJson(const v1::GetServerStatsResponse& s) {
 
 const char* ServingName(health::HealthCheckResponse::ServingStatus s) {
   switch (s) {
-    case health::HealthCheckResponse::SERVING: return "SERVING";
-    case health::HealthCheckResponse::NOT_SERVING: return "NOT_SERVING";
-    case health::HealthCheckResponse::SERVICE_UNKNOWN: return "SERVICE_UNKNOWN";
-    default: return "UNKNOWN";
+    case health::HealthCheckResponse::SERVING:
+      return "SERVING";
+    case health::HealthCheckResponse::NOT_SERVING:
+      return "NOT_SERVING";
+    case health::HealthCheckResponse::SERVICE_UNKNOWN:
+      return "SERVICE_UNKNOWN";
+    default:
+      return "UNKNOWN";
   }
 }
 
@@ -128,7 +135,8 @@ int RunStats(const ConnectionOptions& conn, bool as_json) {
   grpc::ClientContext ctx;
   SetDeadline(ctx, conn);
   v1::GetServerStatsResponse resp;
-  if (grpc::Status st = stub->GetServerStats(&ctx, v1::GetServerStatsRequest(), &resp); !st.ok()) return ReportError(st);
+  if (grpc::Status st = stub->GetServerStats(&ctx, v1::GetServerStatsRequest(), &resp); !st.ok())
+    return ReportError(st);
   const json j = StatsJson(resp);
   if (as_json) {
     std::printf("%s\n", j.dump(2).c_str());

@@ -1,9 +1,8 @@
 #include "load_options.h"
 
-#include <nlohmann/json.hpp>
-
 #include <cmath>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 
 #include "client_common.h"
 #include "constraint_json.h"
@@ -16,8 +15,7 @@ namespace v1 = essgraph::v1;
 using client::InvalidArgument;
 using nlohmann::json;
 
-void ApplyCommon(std::uint32_t frames, std::uint32_t bits, std::uint32_t budget_ms,
-                 v1::SynthesizeRequest* req) {
+void ApplyCommon(std::uint32_t frames, std::uint32_t bits, std::uint32_t budget_ms, v1::SynthesizeRequest* req) {
   req->mutable_encoding()->set_quantization_bits(bits);  // encoding UNSPECIFIED: the server's default
   if (frames > 0) {
     req->mutable_range()->set_first(0);
@@ -26,7 +24,8 @@ void ApplyCommon(std::uint32_t frames, std::uint32_t bits, std::uint32_t budget_
   req->set_search_budget_ms(budget_ms);
 }
 
-std::uint32_t U32Field(const json& e, const char* key, std::uint32_t fallback, const std::string& where, grpc::Status* st) {
+std::uint32_t U32Field(const json& e, const char* key, std::uint32_t fallback, const std::string& where,
+                       grpc::Status* st) {
   if (!e.contains(key)) return fallback;
   const json& v = e.at(key);
   if (!v.is_number_unsigned() || v.get<std::uint64_t>() > 0xFFFFFFFFull) {
@@ -50,14 +49,16 @@ grpc::Status ParseMixEntry(const LoadOptions& opt, const json& e, const fs::path
     t->request.set_dataset(e.at("dataset").get<std::string>());
   }
   if (e.contains("weight")) {
-    if (!e.at("weight").is_number() || !(e.at("weight").get<double>() > 0) || !std::isfinite(e.at("weight").get<double>()))
+    if (!e.at("weight").is_number() || !(e.at("weight").get<double>() > 0) ||
+        !std::isfinite(e.at("weight").get<double>()))
       return InvalidArgument(where + ": 'weight' must be a positive number");
     t->weight = e.at("weight").get<double>();
   }
   const json& c = has_path ? e.at("path") : e.at("poses");
   grpc::Status st;
   if (c.is_string()) {
-    const fs::path file = fs::path(c.get<std::string>()).is_absolute() ? fs::path(c.get<std::string>()) : base / c.get<std::string>();
+    const fs::path file =
+        fs::path(c.get<std::string>()).is_absolute() ? fs::path(c.get<std::string>()) : base / c.get<std::string>();
     st = has_path ? client::LoadPathFile(file.string(), t->request.mutable_path())
                   : client::LoadPosesFile(file.string(), t->request.mutable_poses());
     t->label = std::string(has_path ? "path:" : "poses:") + file.filename().string();
@@ -67,7 +68,8 @@ grpc::Status ParseMixEntry(const LoadOptions& opt, const json& e, const fs::path
     if (!st.ok()) st = InvalidArgument(where + ": " + st.error_message());
     t->label = std::string(has_path ? "path:" : "poses:") + "inline";
   } else {
-    return InvalidArgument(where + ": '" + std::string(has_path ? "path" : "poses") + "' must be a file name or an object");
+    return InvalidArgument(where + ": '" + std::string(has_path ? "path" : "poses") +
+                           "' must be a file name or an object");
   }
   if (!st.ok()) return st;
   grpc::Status field;
@@ -85,7 +87,8 @@ grpc::Status LoadMix(const LoadOptions& opt, std::vector<RequestTemplate>* out) 
   json j = json::parse(text, nullptr, /*allow_exceptions=*/false);
   if (j.is_discarded()) return InvalidArgument(opt.mix_file + ": not valid JSON");
   if (j.is_object() && j.contains("requests")) j = j.at("requests");
-  if (!j.is_array() || j.empty()) return InvalidArgument(opt.mix_file + ": expected a non-empty list of {dataset, path|poses, weight}");
+  if (!j.is_array() || j.empty())
+    return InvalidArgument(opt.mix_file + ": expected a non-empty list of {dataset, path|poses, weight}");
   const fs::path base = fs::path(opt.mix_file).parent_path();
   for (std::size_t i = 0; i < j.size(); ++i) {
     RequestTemplate t;
@@ -175,7 +178,8 @@ grpc::Status ValidateOptions(const LoadOptions& opt) {
   if (opt.slow_readers > opt.concurrency)
     return InvalidArgument("--slow-readers (" + std::to_string(opt.slow_readers) + ") is more than --concurrency");
   if (opt.slow_readers > 0 && !(opt.slow_fps > 0)) return InvalidArgument("--slow-readers needs --slow-fps > 0");
-  if (!(opt.cancel_fraction >= 0 && opt.cancel_fraction <= 1)) return InvalidArgument("--cancel-fraction must be in [0, 1]");
+  if (!(opt.cancel_fraction >= 0 && opt.cancel_fraction <= 1))
+    return InvalidArgument("--cancel-fraction must be in [0, 1]");
   if (opt.cancel_random && opt.cancel_after < 0) return InvalidArgument("--cancel-random needs --cancel-after");
   if (!(opt.deadline_s > 0)) return InvalidArgument("--deadline-s must be > 0");
   if (!(opt.sample_interval_s > 0)) return InvalidArgument("--sample-interval must be > 0");

@@ -18,35 +18,38 @@ struct LoadOptions {
   std::string path_file, poses_file;       ///< constraint files (README "Constraint files"); both: a 50/50 mix
   std::string mix_file;                    ///< JSON list of {dataset, path | poses, weight}
 
-  std::uint32_t concurrency = 1;  ///< C: streams in flight at once (closed loop: a slot starts its next stream when one ends)
+  std::uint32_t concurrency =
+      1;  ///< C: streams in flight at once (closed loop: a slot starts its next stream when one ends)
   std::uint32_t connections = 1;  ///< K: distinct HTTP/2 connections; slot i uses connection i % K
-  double duration_s = 0;          ///< measure this long after the warm-up, then stop (0: only --requests bounds the run)
-  double warmup_s = 0;            ///< run this long before measuring (streams started then, and frames received then, are not counted)
-  std::uint64_t requests = 0;     ///< stop after this many streams were started (0: only --duration bounds the run)
-  double rate = 0;                ///< target stream starts per second over all slots (0: as fast as slots free up)
-  double ramp_s = 0;              ///< slot i becomes active at ramp_s * i / C
-  double backoff_ms = 0;          ///< a slot whose stream failed waits this long before its next one
+  double duration_s = 0;  ///< measure this long after the warm-up, then stop (0: only --requests bounds the run)
+  double warmup_s =
+      0;  ///< run this long before measuring (streams started then, and frames received then, are not counted)
+  std::uint64_t requests = 0;  ///< stop after this many streams were started (0: only --duration bounds the run)
+  double rate = 0;             ///< target stream starts per second over all slots (0: as fast as slots free up)
+  double ramp_s = 0;           ///< slot i becomes active at ramp_s * i / C
+  double backoff_ms = 0;       ///< a slot whose stream failed waits this long before its next one
 
   std::uint32_t slow_readers = 0;  ///< the first N slots read at slow_fps frames per second
   double slow_fps = 0;             ///< frames per second of a slow reader
 
   std::int64_t cancel_after = -1;  ///< cancel a stream after this many frames (-1: never; 0: right after the header)
   double cancel_fraction = 1;      ///< fraction of streams that are cancelled (when cancel_after >= 0)
-  bool cancel_random = false;      ///< each cancelled stream draws its point uniformly in [before the header, cancel_after]
+  bool cancel_random = false;  ///< each cancelled stream draws its point uniformly in [before the header, cancel_after]
 
-  std::uint32_t frames = 0;       ///< request only this many frames per stream (FrameRange.count; 0: the whole clip)
-  std::uint32_t bits = 0;         ///< quantisation bits (0: the server's default)
-  std::uint32_t budget_ms = 0;    ///< plan search budget (0: the server's default)
-  bool decode = false;            ///< decode every frame (Draco) to include the client's decode cost
-  bool vary = false;              ///< make every request distinct (defeats the server's plan cache; see VaryRequest)
+  std::uint32_t frames = 0;     ///< request only this many frames per stream (FrameRange.count; 0: the whole clip)
+  std::uint32_t bits = 0;       ///< quantisation bits (0: the server's default)
+  std::uint32_t budget_ms = 0;  ///< plan search budget (0: the server's default)
+  bool decode = false;          ///< decode every frame (Draco) to include the client's decode cost
+  bool vary = false;            ///< make every request distinct (defeats the server's plan cache; see VaryRequest)
 
-  std::uint32_t window_kb = 0;    ///< per-stream HTTP/2 receive window, KiB, BDP probing off (0: gRPC's default, BDP-grown)
-  std::int64_t server_pid = 0;    ///< read the server's RSS from /proc/PID/status (else GetServerStats)
-  double deadline_s = 600;        ///< per-stream deadline
-  double settle_s = 5;            ///< after the run, wait up to this long for open_streams to return to its start level
-  double sample_interval_s = 1;   ///< timeline sampling period
-  std::uint64_t seed = 1;         ///< random choices (mix entries, cancel points)
-  bool json = false;              ///< JSON on stdout (the table then goes to stderr)
+  std::uint32_t window_kb =
+      0;  ///< per-stream HTTP/2 receive window, KiB, BDP probing off (0: gRPC's default, BDP-grown)
+  std::int64_t server_pid = 0;   ///< read the server's RSS from /proc/PID/status (else GetServerStats)
+  double deadline_s = 600;       ///< per-stream deadline
+  double settle_s = 5;           ///< after the run, wait up to this long for open_streams to return to its start level
+  double sample_interval_s = 1;  ///< timeline sampling period
+  std::uint64_t seed = 1;        ///< random choices (mix entries, cancel points)
+  bool json = false;             ///< JSON on stdout (the table then goes to stderr)
 };
 
 /// One kind of request of the mix.

@@ -93,15 +93,23 @@ json ResultJson(const LoadResult& r) {
   j["connections"] = o.connections;
   j["server"] = o.server;
   j["templates"] = r.templates;
-  j["options"] = {{"duration_s", o.duration_s},     {"requests", o.requests},
+  j["options"] = {{"duration_s", o.duration_s},
+                  {"requests", o.requests},
                   {"warmup_s", o.warmup_s},
-                  {"rate", o.rate},                 {"ramp_s", o.ramp_s},
+                  {"rate", o.rate},
+                  {"ramp_s", o.ramp_s},
                   {"backoff_ms", o.backoff_ms},
-                  {"slow_readers", o.slow_readers}, {"slow_fps", o.slow_fps},
-                  {"cancel_after", o.cancel_after}, {"cancel_fraction", o.cancel_fraction},
-                  {"cancel_random", o.cancel_random}, {"frames", o.frames},
-                  {"bits", o.bits},                 {"budget_ms", o.budget_ms},
-                  {"decode", o.decode},             {"vary", o.vary},                 {"window_kb", o.window_kb},
+                  {"slow_readers", o.slow_readers},
+                  {"slow_fps", o.slow_fps},
+                  {"cancel_after", o.cancel_after},
+                  {"cancel_fraction", o.cancel_fraction},
+                  {"cancel_random", o.cancel_random},
+                  {"frames", o.frames},
+                  {"bits", o.bits},
+                  {"budget_ms", o.budget_ms},
+                  {"decode", o.decode},
+                  {"vary", o.vary},
+                  {"window_kb", o.window_kb},
                   {"seed", o.seed}};
   j["rss_source"] = r.rss_source;
   j["rss_start_bytes"] = OrNull(r.start.rss_bytes);
@@ -120,8 +128,9 @@ json ResultJson(const LoadResult& r) {
   j["machine_cpu_s"] = OrNull(r.machine_cpu_s);
   j["machine_cpus"] = r.machine_cpus;
   // Busy CPU of everything else on the machine (other processes): a noisy-neighbour indicator.
-  j["other_cpu_s"] = r.machine_cpu_s >= 0 && r.server_cpu_s >= 0 ? json(std::max(0.0, r.machine_cpu_s - r.server_cpu_s - r.client_cpu_s))
-                                                                 : json(nullptr);
+  j["other_cpu_s"] = r.machine_cpu_s >= 0 && r.server_cpu_s >= 0
+                         ? json(std::max(0.0, r.machine_cpu_s - r.server_cpu_s - r.client_cpu_s))
+                         : json(nullptr);
   j["client_cpu_per_frame_us"] = all.frames ? 1e6 * r.client_cpu_s / double(all.frames) : 0.0;
   j["client_threads"] = r.client_threads;
   json groups = json::object();
@@ -218,9 +227,11 @@ void PrintTable(std::FILE* out, const LoadResult& r) {
     std::fprintf(out, "; server CPU %.2f s (%.0f%% of one core)", r.server_cpu_s, PerS(100 * r.server_cpu_s, s));
   std::fprintf(out, "\n");
   if (r.machine_cpu_s >= 0) {
-    std::fprintf(out, "  machine: %u CPUs, %.0f%% busy", r.machine_cpus, PerS(100 * r.machine_cpu_s, s * std::max(1u, r.machine_cpus)));
+    std::fprintf(out, "  machine: %u CPUs, %.0f%% busy", r.machine_cpus,
+                 PerS(100 * r.machine_cpu_s, s * std::max(1u, r.machine_cpus)));
     if (r.server_cpu_s >= 0)
-      std::fprintf(out, " (other processes %.2f CPU-s)", std::max(0.0, r.machine_cpu_s - r.server_cpu_s - r.client_cpu_s));
+      std::fprintf(out, " (other processes %.2f CPU-s)",
+                   std::max(0.0, r.machine_cpu_s - r.server_cpu_s - r.client_cpu_s));
     std::fprintf(out, "\n");
   }
 }

@@ -1,9 +1,8 @@
 // essgraph-load: the run's figures as JSON (--json) and as a table.
 #pragma once
 
-#include <nlohmann/json.hpp>
-
 #include <cstdio>
+#include <nlohmann/json.hpp>
 
 #include "load_runner.h"
 

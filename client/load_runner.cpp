@@ -162,8 +162,8 @@ double SelfCpu() {
 std::uint32_t SelfThreads() {
   std::error_code ec;
   std::uint32_t n = 0;
-  for (auto it = std::filesystem::directory_iterator("/proc/self/task", ec); !ec && it != std::filesystem::directory_iterator();
-       it.increment(ec))
+  for (auto it = std::filesystem::directory_iterator("/proc/self/task", ec);
+       !ec && it != std::filesystem::directory_iterator(); it.increment(ec))
     ++n;
   return n;
 }
@@ -202,8 +202,8 @@ class Runner {
   std::discrete_distribution<std::size_t> pick_;
   std::vector<std::shared_ptr<grpc::Channel>> channels_;
   std::vector<std::unique_ptr<grpc::GenericStub>> stubs_;  // one per connection
-  std::vector<grpc::ByteBuffer> requests_;                  // the templates, serialized once
-  std::unique_ptr<v1::EssGraph::Stub> stats_stub_;  // its own connection: never queued behind streams
+  std::vector<grpc::ByteBuffer> requests_;                 // the templates, serialized once
+  std::unique_ptr<v1::EssGraph::Stub> stats_stub_;         // its own connection: never queued behind streams
   std::vector<std::unique_ptr<Slot>> slots_;
   std::unique_ptr<Scheduler> sched_;
 
@@ -332,7 +332,8 @@ class StreamCall final : public grpc::ClientBidiReactor<grpc::ByteBuffer, grpc::
     FramePrefix f;
     const bool full = runner_->opt().decode || !Prefix(&f);
     if (full) {
-      if (!Parse() || !msg_.has_frame()) return Abort("a second header (or a bad message) after " + std::to_string(frames_) + " frames");
+      if (!Parse() || !msg_.has_frame())
+        return Abort("a second header (or a bad message) after " + std::to_string(frames_) + " frames");
       f.index = msg_.frame().index();
       f.draco_bytes = msg_.frame().draco().size();
     }
@@ -353,7 +354,8 @@ class StreamCall final : public grpc::ClientBidiReactor<grpc::ByteBuffer, grpc::
     ++frames_;
     if (frames_ > frame_count_) return Abort("more frames than the header announced");
     if (runner_->opt().decode) {
-      if (grpc::Status ds = client::DecodeFrame(decoder_, msg_.frame(), &xyz_); !ds.ok()) return Abort(ds.error_message());
+      if (grpc::Status ds = client::DecodeFrame(decoder_, msg_.frame(), &xyz_); !ds.ok())
+        return Abort(ds.error_message());
       ++st.decoded;
     }
     if (cancel_at_ && *cancel_at_ > 0 && frames_ >= std::uint64_t(*cancel_at_)) return CancelOnPurpose();
@@ -379,7 +381,8 @@ class StreamCall final : public grpc::ClientBidiReactor<grpc::ByteBuffer, grpc::
       if (got_header_ && frames_ == frame_count_)
         ++st.ok;
       else
-        fail("DATA_LOSS", "received " + std::to_string(frames_) + " frames, the header announced " + std::to_string(frame_count_));
+        fail("DATA_LOSS",
+             "received " + std::to_string(frames_) + " frames, the header announced " + std::to_string(frame_count_));
     } else if (s.error_code() == grpc::StatusCode::CANCELLED && intent_cancel_) {
       ++st.cancelled;
     } else if (s.error_code() == grpc::StatusCode::CANCELLED && end_cancel_) {
@@ -580,7 +583,8 @@ void Runner::SlotFinished() {
 void Runner::SampleLoop() {
   std::unique_lock<std::mutex> lock(sample_mu_);
   for (int k = 1;; ++k) {
-    if (sample_cv_.wait_until(lock, t0_ + FromSeconds(k * opt_.sample_interval_s), [this] { return sampling_done_; })) return;
+    if (sample_cv_.wait_until(lock, t0_ + FromSeconds(k * opt_.sample_interval_s), [this] { return sampling_done_; }))
+      return;
     lock.unlock();
     const ServerProbe p = Probe();
     TimelineSample s;
@@ -604,7 +608,8 @@ grpc::Status Runner::Run(LoadResult* out) {
     out->templates.push_back(t.label);
     grpc::ByteBuffer bb;
     bool own = false;
-    if (grpc::Status st = grpc::SerializationTraits<v1::SynthesizeRequest>::Serialize(t.request, &bb, &own); !st.ok()) return st;
+    if (grpc::Status st = grpc::SerializationTraits<v1::SynthesizeRequest>::Serialize(t.request, &bb, &own); !st.ok())
+      return st;
     requests_.push_back(std::move(bb));
   }
   out->start = Probe();
@@ -649,7 +654,8 @@ grpc::Status Runner::Run(LoadResult* out) {
       done_cv_.wait(lock, [this] { return active_slots_ == 0; });
     t_stop = Clock::now();
     stopping_ = true;
-    if (opt_.server_pid > 0 && out->start.cpu_s >= 0) out->server_cpu_s = ReadProcessCpu(opt_.server_pid) - out->start.cpu_s;
+    if (opt_.server_pid > 0 && out->start.cpu_s >= 0)
+      out->server_cpu_s = ReadProcessCpu(opt_.server_pid) - out->start.cpu_s;
     if (machine0 >= 0) out->machine_cpu_s = MachineBusyCpu() - machine0;
     out->client_cpu_s = SelfCpu() - cpu0;
     lock.unlock();

@@ -75,17 +75,17 @@ struct GroupStats {
   std::uint64_t ok = 0;           ///< ended with OK and every announced frame
   std::uint64_t cancelled = 0;    ///< cancelled on purpose by --cancel-after (not a failure)
   std::uint64_t interrupted = 0;  ///< still running at the end of --duration, cancelled then (not a failure)
-  std::map<std::string, std::uint64_t> failed;  ///< status code name -> count (everything else)
+  std::map<std::string, std::uint64_t> failed;        ///< status code name -> count (everything else)
   std::map<std::string, std::string> failed_example;  ///< status code name -> the first message seen
-  std::uint64_t frames = 0;        ///< frame messages received
-  std::uint64_t bytes = 0;         ///< bytes of every message received (serialized size)
-  std::uint64_t payload_bytes = 0; ///< Draco bytes of the frames
-  std::uint64_t decoded = 0;       ///< frames decoded (--decode)
-  LatencyHistogram ttff;    ///< call start -> first Frame message
-  LatencyHistogram header;  ///< call start -> Header message
-  LatencyHistogram plan;    ///< the server's plan search time (Header.search_ms): the planning part of TTFF
-  LatencyHistogram gap;     ///< between consecutive Frame messages of a stream (arrival to arrival)
-  LatencyHistogram wait;    ///< from asking for the next frame (StartRead) to getting it: stalls of a paced reader
+  std::uint64_t frames = 0;                           ///< frame messages received
+  std::uint64_t bytes = 0;                            ///< bytes of every message received (serialized size)
+  std::uint64_t payload_bytes = 0;                    ///< Draco bytes of the frames
+  std::uint64_t decoded = 0;                          ///< frames decoded (--decode)
+  LatencyHistogram ttff;                              ///< call start -> first Frame message
+  LatencyHistogram header;                            ///< call start -> Header message
+  LatencyHistogram plan;       ///< the server's plan search time (Header.search_ms): the planning part of TTFF
+  LatencyHistogram gap;        ///< between consecutive Frame messages of a stream (arrival to arrival)
+  LatencyHistogram wait;       ///< from asking for the next frame (StartRead) to getting it: stalls of a paced reader
   LatencyHistogram fail_time;  ///< call start -> end, of the failed streams (how fast a rejection comes back)
   std::vector<float> stream_fps;  ///< per stream with >= 10 frames: (frames - 1) / (last - first arrival)
 
@@ -117,12 +117,12 @@ struct GroupStats {
 
 /// One sample of the run's timeline.
 struct TimelineSample {
-  double t_s = 0;               ///< seconds since the start of the run
-  std::uint64_t frames = 0;     ///< frames received so far (all groups)
-  std::uint64_t finished = 0;   ///< streams finished so far (any outcome)
-  std::uint64_t failed = 0;     ///< streams failed so far
-  std::int64_t rss_bytes = -1;  ///< server resident memory (-1: unknown)
-  std::int64_t open_streams = -1;  ///< server's open_streams (-1: GetServerStats failed)
+  double t_s = 0;                        ///< seconds since the start of the run
+  std::uint64_t frames = 0;              ///< frames received so far (all groups)
+  std::uint64_t finished = 0;            ///< streams finished so far (any outcome)
+  std::uint64_t failed = 0;              ///< streams failed so far
+  std::int64_t rss_bytes = -1;           ///< server resident memory (-1: unknown)
+  std::int64_t open_streams = -1;        ///< server's open_streams (-1: GetServerStats failed)
   std::int64_t encode_cache_bytes = -1;  ///< server's encoded-frame cache
 };
 

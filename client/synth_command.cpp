@@ -9,10 +9,10 @@
 #include "codec/frame_codec.h"
 #include "commands.h"
 #include "constraint_json.h"
+#include "essgraph/base/progress.h"
 #include "essgraph/v1/essgraph.grpc.pb.h"
 #include "frame_decode.h"
 #include "frame_output.h"
-#include "essgraph/base/progress.h"
 #include "synth_report.h"
 
 namespace essgraph::client {
@@ -56,16 +56,18 @@ grpc::Status PrepareOutput(const std::string& dir) {
 
 grpc::Status CheckHeader(const v1::Header& h) {
   if (h.encoding().encoding() == v1::FRAME_ENCODING_EDGEBREAKER)
-    return DataLoss("the server sent edgebreaker frames (vertex order lost); this client needs TEMPORAL_GRID or "
-                    "SEQUENTIAL_POINT_CLOUD");
+    return DataLoss(
+        "the server sent edgebreaker frames (vertex order lost); this client needs TEMPORAL_GRID or "
+        "SEQUENTIAL_POINT_CLOUD");
   if (h.frame_count() > 0 && h.vertex_count() == 0) return DataLoss("header: vertex_count is 0");
   if (h.vertex_count() > kMaxVertices)
     return DataLoss("header: vertex_count " + std::to_string(h.vertex_count()) + " is over the client's limit");
-  if (h.triangles_size() % 3 != 0) return DataLoss("header: triangles has " + std::to_string(h.triangles_size()) + " indices, not a multiple of 3");
+  if (h.triangles_size() % 3 != 0)
+    return DataLoss("header: triangles has " + std::to_string(h.triangles_size()) + " indices, not a multiple of 3");
   for (int i = 0; i < h.triangles_size(); ++i)
     if (h.triangles(i) >= h.vertex_count())
-      return DataLoss("header: triangles[" + std::to_string(i) + "] = " + std::to_string(h.triangles(i)) + " >= vertex_count " +
-                      std::to_string(h.vertex_count()));
+      return DataLoss("header: triangles[" + std::to_string(i) + "] = " + std::to_string(h.triangles(i)) +
+                      " >= vertex_count " + std::to_string(h.vertex_count()));
   if (h.root_trajectory_xz_size() % 2 != 0) return DataLoss("header: root_trajectory_xz has an odd length");
   return grpc::Status::OK;
 }
@@ -74,7 +76,11 @@ grpc::Status CheckHeader(const v1::Header& h) {
 class FrameSink {
  public:
   FrameSink(const SynthArgs& a, SynthOutcome& o, Clock::time_point t0)
-      : args_(a), out_(o), t0_(t0), format_(a.format == "ply" ? OutputFormat::kPly : OutputFormat::kObj), progress_("frames") {}
+      : args_(a),
+        out_(o),
+        t0_(t0),
+        format_(a.format == "ply" ? OutputFormat::kPly : OutputFormat::kObj),
+        progress_("frames") {}
 
   /// The first message: must be the header.
   grpc::Status Header(v1::SynthesizeResponse& msg) {
@@ -110,7 +116,8 @@ class FrameSink {
   /// After a clean end of stream: every announced frame arrived.
   grpc::Status Finish() {
     progress_.finish();
-    out_.stream.frames_ms = header_at_ ? std::chrono::duration<double, std::milli>(Clock::now() - *header_at_).count() : 0;
+    out_.stream.frames_ms =
+        header_at_ ? std::chrono::duration<double, std::milli>(Clock::now() - *header_at_).count() : 0;
     if (!header_at_) return DataLoss("the stream ended without a header");
     if (received() != out_.header.frame_count())
       return DataLoss("received " + std::to_string(received()) + " frames, the header announced " +
@@ -126,11 +133,12 @@ class FrameSink {
 
   grpc::Status CheckIndex(std::uint32_t index) const {
     if (received() >= out_.header.frame_count())
-      return DataLoss("frame index " + std::to_string(index) + " beyond the " + std::to_string(out_.header.frame_count()) +
-                      " frames the header announced");
+      return DataLoss("frame index " + std::to_string(index) + " beyond the " +
+                      std::to_string(out_.header.frame_count()) + " frames the header announced");
     const std::uint64_t expected = std::uint64_t(out_.header.first_index()) + received();
     if (index != expected)
-      return DataLoss("frame index " + std::to_string(index) + ", expected " + std::to_string(expected) + " (indices must be consecutive)");
+      return DataLoss("frame index " + std::to_string(index) + ", expected " + std::to_string(expected) +
+                      " (indices must be consecutive)");
     return grpc::Status::OK;
   }
 
@@ -179,7 +187,8 @@ grpc::Status ReadStream(grpc::ClientContext& ctx, grpc::ClientReader<v1::Synthes
   return sink.Finish();
 }
 
-grpc::Status Stream(const ConnectionOptions& conn, const SynthArgs& a, const v1::SynthesizeRequest& req, SynthOutcome& o) {
+grpc::Status Stream(const ConnectionOptions& conn, const SynthArgs& a, const v1::SynthesizeRequest& req,
+                    SynthOutcome& o) {
   auto stub = v1::EssGraph::NewStub(MakeChannel(conn));
   grpc::ClientContext ctx;
   SetDeadline(ctx, conn);
@@ -194,22 +203,28 @@ grpc::Status Stream(const ConnectionOptions& conn, const SynthArgs& a, const v1:
 
 grpc::Status WriteOutputs(const SynthArgs& a, const SynthOutcome& o) {
   const fs::path dir = a.out;
-  if (grpc::Status st = WriteFileAtomically((dir / "report.json").string(), ReportJson(o).dump(2) + "\n"); !st.ok()) return st;
+  if (grpc::Status st = WriteFileAtomically((dir / "report.json").string(), ReportJson(o).dump(2) + "\n"); !st.ok())
+    return st;
   return WriteFileAtomically((dir / "trajectory.svg").string(), TrajectorySvg(o));
 }
 
 void PrintSummary(const ConnectionOptions& conn, const SynthArgs& a, const SynthOutcome& o) {
   const v1::Header& h = o.header;
   const StreamFigures& s = o.stream;
-  std::printf("streamed %u frames (%.1f s) of %s from %s: cost %.3f, path error mean %.3f m / max %.3f m, timing error max %.0f frames, %s, search %.0f ms\n",
-              s.frames_received, h.fps() > 0 ? s.frames_received / h.fps() : 0.0, o.dataset.c_str(), conn.server.c_str(), h.cost(),
-              h.path_error_mean_m(), h.path_error_max_m(), h.timing_error_max_frames(), h.optimal() ? "optimal" : "best within budget",
-              h.search_ms());
+  std::printf(
+      "streamed %u frames (%.1f s) of %s from %s: cost %.3f, path error mean %.3f m / max %.3f m, timing error max "
+      "%.0f frames, %s, search %.0f ms\n",
+      s.frames_received, h.fps() > 0 ? s.frames_received / h.fps() : 0.0, o.dataset.c_str(), conn.server.c_str(),
+      h.cost(), h.path_error_mean_m(), h.path_error_max_m(), h.timing_error_max_frames(),
+      h.optimal() ? "optimal" : "best within budget", h.search_ms());
   if (h.path_remaining_m() > 0)
-    std::printf("the plan ends %.2f m short of the path's end (deviation measured over what it did)\n", h.path_remaining_m());
-  std::printf("time to first frame %.1f ms, stream %.1f ms, %.2f MB received (%.0f Draco bytes per frame, error bound %.3f mm)\n",
-              s.time_to_first_frame_ms, s.duration_ms, s.bytes_received / 1e6,
-              s.frames_received ? double(s.draco_bytes) / s.frames_received : 0.0, 1000 * s.max_quantisation_error_m);
+    std::printf("the plan ends %.2f m short of the path's end (deviation measured over what it did)\n",
+                h.path_remaining_m());
+  std::printf(
+      "time to first frame %.1f ms, stream %.1f ms, %.2f MB received (%.0f Draco bytes per frame, error bound %.3f "
+      "mm)\n",
+      s.time_to_first_frame_ms, s.duration_ms, s.bytes_received / 1e6,
+      s.frames_received ? double(s.draco_bytes) / s.frames_received : 0.0, 1000 * s.max_quantisation_error_m);
   std::printf("wrote %s/frame_*.%s, report.json, trajectory.svg\n", a.out.c_str(), a.format.c_str());
 }
 

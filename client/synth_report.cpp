@@ -45,7 +45,8 @@ std::vector<Point> PathPoints(const v1::PathConstraint* path) {
   std::vector<Point> pts;
   if (!path) return pts;
   for (const v1::Vec3& p : path->points()) pts.push_back({p.x(), p.z()});
-  for (int i = 0; i + 2 < path->points_xyz().size(); i += 3) pts.push_back({path->points_xyz(i), path->points_xyz(i + 2)});
+  for (int i = 0; i + 2 < path->points_xyz().size(); i += 3)
+    pts.push_back({path->points_xyz(i), path->points_xyz(i + 2)});
   return pts;
 }
 
@@ -100,16 +101,22 @@ struct Canvas {
   double Y(double z) const { return 50 + (z - lo.z) * px; }
 };
 
-constexpr const char* kColours[] = {"#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#17becf"};
+constexpr const char* kColours[] = {"#1f77b4", "#ff7f0e", "#2ca02c", "#d62728",
+                                    "#9467bd", "#8c564b", "#e377c2", "#17becf"};
 
 std::string XmlEscape(const std::string& s) {
   std::string out;
   for (char c : s) {
-    if (c == '<') out += "&lt;";
-    else if (c == '>') out += "&gt;";
-    else if (c == '&') out += "&amp;";
-    else if (c == '"') out += "&quot;";
-    else out += c;
+    if (c == '<')
+      out += "&lt;";
+    else if (c == '>')
+      out += "&gt;";
+    else if (c == '&')
+      out += "&amp;";
+    else if (c == '"')
+      out += "&quot;";
+    else
+      out += c;
   }
   return out;
 }
@@ -162,17 +169,21 @@ void DrawTrajectory(std::ostringstream& s, const Canvas& c, const SynthOutcome& 
 
 void DrawLegend(std::ostringstream& s, const Canvas& c, const std::vector<std::string>& clips) {
   for (std::size_t i = 0; i < clips.size(); ++i)
-    s << "<rect x=\"" << c.w - 200 << "\" y=\"" << 50 + 18 * i << "\" width=\"12\" height=\"12\" fill=\"" << kColours[i % 8]
-      << "\"/><text x=\"" << c.w - 182 << "\" y=\"" << 60 + 18 * i << "\">" << XmlEscape(clips[i]) << "</text>\n";
+    s << "<rect x=\"" << c.w - 200 << "\" y=\"" << 50 + 18 * i << "\" width=\"12\" height=\"12\" fill=\""
+      << kColours[i % 8] << "\"/><text x=\"" << c.w - 182 << "\" y=\"" << 60 + 18 * i << "\">" << XmlEscape(clips[i])
+      << "</text>\n";
 }
 
 }  // namespace
 
 const char* SegmentKindName(v1::SegmentKind kind) {
   switch (kind) {
-    case v1::SEGMENT_KIND_ORIGINAL: return "original";
-    case v1::SEGMENT_KIND_TRANSITION: return "transition";
-    default: return "unspecified";
+    case v1::SEGMENT_KIND_ORIGINAL:
+      return "original";
+    case v1::SEGMENT_KIND_TRANSITION:
+      return "transition";
+    default:
+      return "unspecified";
   }
 }
 
@@ -211,7 +222,8 @@ json ReportJson(const SynthOutcome& o) {
 
 std::string TrajectorySvg(const SynthOutcome& o) {
   std::vector<Point> traj;
-  for (std::size_t i = 0; i + 1 < o.trajectory_xz.size(); i += 2) traj.push_back({o.trajectory_xz[i], o.trajectory_xz[i + 1]});
+  for (std::size_t i = 0; i + 1 < o.trajectory_xz.size(); i += 2)
+    traj.push_back({o.trajectory_xz[i], o.trajectory_xz[i + 1]});
   const std::vector<Point> path = PathPoints(o.path);
   Canvas c;
   for (const Point& p : traj) c.include(p);

@@ -3,9 +3,8 @@
 // draws it).
 #pragma once
 
-#include <nlohmann/json.hpp>
-
 #include <cstdint>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -27,9 +26,9 @@ struct StreamFigures {
 
 /// Everything the report and the picture are made of.
 struct SynthOutcome {
-  std::string dataset;               ///< the requested dataset (header.dataset when the server sets it)
+  std::string dataset;  ///< the requested dataset (header.dataset when the server sets it)
   const essgraph::v1::PathConstraint* path = nullptr;  ///< the requested path, or null for poses
-  essgraph::v1::Header header;       ///< as received
+  essgraph::v1::Header header;                         ///< as received
   /// Root trajectory on the floor, x0, z0, x1, z1 ...: header.root_trajectory_xz (plan index 0 on),
   /// else the centroids of the decoded world frames (plan index trajectory_first_index on).
   std::vector<double> trajectory_xz;

@@ -106,8 +106,8 @@ class SynthesizeReactor final : public grpc::ServerWriteReactor<v1::SynthesizeRe
       ++svc_->dataset_header_streams_;
       if (std::string_view(it->second.data(), it->second.size()) != req->dataset()) {
         Fail(InvalidArgumentError(std::string(kDatasetHeader) + " header '" +
-                                  std::string(it->second.data(), it->second.size()) + "' differs from the request's dataset '" +
-                                  req->dataset() + "'"));
+                                  std::string(it->second.data(), it->second.size()) +
+                                  "' differs from the request's dataset '" + req->dataset() + "'"));
         return;
       }
     }

@@ -7,8 +7,8 @@
 
 #include "essgraph/data/dataset_file.h"
 #include "essgraph/data/dataset_loader.h"
-#include "essgraph/util/file_util.h"
 #include "essgraph/graph/graph_load.h"
+#include "essgraph/util/file_util.h"
 
 namespace essgraph::server {
 

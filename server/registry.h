@@ -12,10 +12,10 @@
 #include <thread>
 #include <vector>
 
+#include "essgraph/base/status.h"
 #include "essgraph/data/dataset.h"
 #include "essgraph/graph/built_graph.h"
 #include "essgraph/synth/interpolation.h"
-#include "essgraph/base/status.h"
 #include "essgraph/synth/synthesis.h"
 
 namespace essgraph::server {

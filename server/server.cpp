@@ -31,9 +31,11 @@ StatusOr<std::unique_ptr<EssGraphServer>> EssGraphServer::Start(const ServerOpti
   s->server_->GetHealthCheckService()->SetServingStatus(false);
   s->server_->GetHealthCheckService()->SetServingStatus(kHealthServiceName, false);
   s->registry_->StartBuilding();
-  spdlog::info("essgraph-server listening on {} (port {}), cache {}, max {} streams, {} plan threads, default plan "
-               "budget {} ms", opt.listen, s->port_, opt.cache_dir, opt.service.max_streams,
-               s->service_->plan_threads(), opt.service.limits.default_budget_ms);
+  spdlog::info(
+      "essgraph-server listening on {} (port {}), cache {}, max {} streams, {} plan threads, default plan "
+      "budget {} ms",
+      opt.listen, s->port_, opt.cache_dir, opt.service.max_streams, s->service_->plan_threads(),
+      opt.service.limits.default_budget_ms);
   return s;
 }
 

@@ -7,9 +7,9 @@
 #include <random>
 
 #include "codec/frame_codec.h"
-#include "essgraph/synth/constraints.h"
 #include "essgraph/data/mesh_io.h"
 #include "essgraph/metric/pose_distance.h"
+#include "essgraph/synth/constraints.h"
 
 namespace essgraph::server {
 
@@ -84,7 +84,6 @@ StatusOr<CachedFrame> Encoded(const essgraph::Status& st, const codec::EncodedFr
   if (!st.ok()) return st;
   return CachedFrame{std::string(enc.bytes.begin(), enc.bytes.end()), static_cast<std::uint32_t>(order)};
 }
-
 
 }  // namespace
 
@@ -244,8 +243,9 @@ StatusOr<std::unique_ptr<SynthSession>> SynthSession::Create(std::shared_ptr<con
   }
   // A work budget (deterministic: the same request, the same plan, whatever the load; the plan cache
   // and essgraph synth agree), with the wall clock only as a backstop.
-  SearchOptions so = SearchOptionsForBudget(
-      req.search_budget_ms() > 0 ? std::min<double>(req.search_budget_ms(), limits.max_budget_ms) : limits.default_budget_ms);
+  SearchOptions so =
+      SearchOptionsForBudget(req.search_budget_ms() > 0 ? std::min<double>(req.search_budget_ms(), limits.max_budget_ms)
+                                                        : limits.default_budget_ms);
   so.cancel = cancel;
   StatusOr<Plan> plan = InternalError("no plan");
   std::optional<PathConstraint> path;
@@ -383,13 +383,14 @@ StatusOr<std::shared_ptr<const CachedFrame>> SynthSession::Cached(
 Status SynthSession::EncodeSequential(const LocalFrame& f, v1::Frame* out) {
   const FrameCacheKey key{ds_->content_hash, FrameCacheKind::kSequential, static_cast<std::uint8_t>(bits_), f.id};
   ESSGRAPH_ASSIGN_OR_RETURN(auto frame, Cached(key, [&]() -> StatusOr<CachedFrame> {
-    ESSGRAPH_ASSIGN_OR_RETURN(FramePositions local, Positions(f));
-    codec::EncodeOptions o;
-    o.quantization_bits = bits_;
-    codec::EncodedFrame enc;
-    const essgraph::Status st = codec::EncodePositions(Span(local), static_cast<std::uint32_t>(local.rows()), o, &enc);
-    return Encoded(st, enc);
-  }));
+                              ESSGRAPH_ASSIGN_OR_RETURN(FramePositions local, Positions(f));
+                              codec::EncodeOptions o;
+                              o.quantization_bits = bits_;
+                              codec::EncodedFrame enc;
+                              const essgraph::Status st = codec::EncodePositions(
+                                  Span(local), static_cast<std::uint32_t>(local.rows()), o, &enc);
+                              return Encoded(st, enc);
+                            }));
   out->set_draco(frame->draco);
   return Status::Ok();
 }
@@ -421,17 +422,19 @@ Status SynthSession::EncodeTemporal(LocalFrame f, std::uint32_t index, v1::Frame
   }
   const auto nv = static_cast<std::uint32_t>(ds_->dataset.num_vertices());
   ESSGRAPH_ASSIGN_OR_RETURN(auto frame, Cached(key, [&]() -> StatusOr<CachedFrame> {
-    ESSGRAPH_RETURN_IF_ERROR(Grid(f));
-    codec::EncodedFrame enc;
-    if (f.keyframe) return Encoded(codec::EncodeKeyframe(f.grid, nv, {}, &enc), enc);
-    ESSGRAPH_RETURN_IF_ERROR(Grid(history_[0]));
-    if (second) ESSGRAPH_RETURN_IF_ERROR(Grid(history_[1]));
-    int order = 1;
-    const essgraph::Status st = codec::EncodeDelta(
-        f.grid, history_[0].grid, second ? std::span<const std::int32_t>(history_[1].grid) : std::span<const std::int32_t>(),
-        nv, {}, &enc, &order);
-    return Encoded(st, enc, order);
-  }));
+                              ESSGRAPH_RETURN_IF_ERROR(Grid(f));
+                              codec::EncodedFrame enc;
+                              if (f.keyframe) return Encoded(codec::EncodeKeyframe(f.grid, nv, {}, &enc), enc);
+                              ESSGRAPH_RETURN_IF_ERROR(Grid(history_[0]));
+                              if (second) ESSGRAPH_RETURN_IF_ERROR(Grid(history_[1]));
+                              int order = 1;
+                              const essgraph::Status st =
+                                  codec::EncodeDelta(f.grid, history_[0].grid,
+                                                     second ? std::span<const std::int32_t>(history_[1].grid)
+                                                            : std::span<const std::int32_t>(),
+                                                     nv, {}, &enc, &order);
+                              return Encoded(st, enc, order);
+                            }));
   out->set_draco(frame->draco);
   out->set_keyframe(f.keyframe);
   out->set_delta_order(f.keyframe ? 0 : frame->delta_order);

@@ -13,8 +13,8 @@
 #include <unordered_map>
 #include <vector>
 
-#include "essgraph/synth/motion_stream.h"
 #include "essgraph/base/status.h"
+#include "essgraph/synth/motion_stream.h"
 #include "essgraph/v1/essgraph.pb.h"
 #include "registry.h"
 
@@ -167,7 +167,7 @@ class SynthSession {
   std::vector<std::uint32_t> segment_starts_;  ///< output indices, increasing
   LocalFrame history_[2];                      ///< [0] the previous frame sent, [1] the one before
   int history_size_ = 0;
-  std::uint32_t since_keyframe_ = 0;           ///< frames sent since the last keyframe
+  std::uint32_t since_keyframe_ = 0;  ///< frames sent since the last keyframe
   std::uint32_t first_ = 0, count_ = 0, sent_ = 0;
   std::size_t constraint_size_ = 0;
 };

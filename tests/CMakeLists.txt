@@ -31,9 +31,7 @@ add_executable(essgraph_unit_tests
   unit/synthesis_test.cpp)
 target_link_libraries(essgraph_unit_tests PRIVATE essgraph::core GTest::gmock GTest::gtest GTest::gtest_main
                       nlohmann_json::nlohmann_json essgraph_warnings)
-# core/src for synth/geodesic_kernel.h (interpolation_test checks the batched kernel's elementary functions).
-target_include_directories(essgraph_unit_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/unit ${CMAKE_CURRENT_SOURCE_DIR}/common
-                           ${PROJECT_SOURCE_DIR}/core/src)
+target_include_directories(essgraph_unit_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/unit ${CMAKE_CURRENT_SOURCE_DIR}/common)
 # Defaults for where data lives; the environment variables of the same names override them.
 target_compile_definitions(essgraph_unit_tests PRIVATE
   ESSGRAPH_SHARED_DATA_DEFAULT="${ESSGRAPH_SHARED_DATA}"
@@ -45,6 +43,15 @@ gtest_discover_tests(essgraph_unit_tests
   DISCOVERY_MODE PRE_TEST
   PROPERTIES
     FIXTURES_REQUIRED shared_data
+    LABELS unit)
+
+# White-box tests of core's private headers (core/src): the only test program that includes them.
+add_executable(essgraph_internal_tests internal/geodesic_kernel_test.cpp internal/parallel_test.cpp)
+target_link_libraries(essgraph_internal_tests PRIVATE essgraph::core GTest::gtest GTest::gtest_main essgraph_warnings)
+target_include_directories(essgraph_internal_tests PRIVATE ${PROJECT_SOURCE_DIR}/core/src)
+gtest_discover_tests(essgraph_internal_tests
+  DISCOVERY_MODE PRE_TEST
+  PROPERTIES
     LABELS unit)
 
 # The server's plain parts (caches, plan pool, status mapping) without a network.
@@ -156,3 +163,7 @@ add_test(NAME load_full_scale
                  PLOT=${CMAKE_BINARY_DIR}/load-full/load_concurrency.svg CACHE=${ESSGRAPH_TEST_DATA_DIR}/load-full-cache
                  ${PROJECT_SOURCE_DIR}/scripts/load_test.sh)
 set_tests_properties(load_full_scale PROPERTIES LABELS "long;load" TIMEOUT 3600 RUN_SERIAL TRUE)
+
+# Every tracked C++ source matches .clang-format (scripts/format.sh rewrites them; --check only reads).
+add_test(NAME format_check COMMAND ${PROJECT_SOURCE_DIR}/scripts/format.sh --check)
+set_tests_properties(format_check PROPERTIES LABELS format)

@@ -28,7 +28,7 @@ constexpr std::size_t kDracoHeaderSize = 11;  // "DRACO", major, minor, type, me
 
 // `what`: "positions hold N floats" / "grid positions hold N ints".
 Status CheckCountAndSpeed(std::size_t values, const char* what, const char* unit, std::uint32_t num_vertices,
-                               const EncodeOptions& options) {
+                          const EncodeOptions& options) {
   if (num_vertices == 0) return InvalidArgument("frame has no vertices");
   if (values != std::size_t(num_vertices) * 3)
     return InvalidArgument(std::string(what) + " hold " + std::to_string(values) + " " + unit + ", expected " +
@@ -79,8 +79,8 @@ void CopyOut(const draco::EncoderBuffer& buffer, EncodedFrame* out) {
 // difference prediction along vertex order, and Draco's quantisation when `quantization_bits` > 0
 // (float positions; 0 for integer values, which Draco then codes losslessly).
 Status EncodeSequentialPointCloud(const draco::PointCloud& pc, draco::GeometryAttribute::Type type,
-                                       int quantization_bits, const EncodeOptions& options, const char* what,
-                                       EncodedFrame* out) {
+                                  int quantization_bits, const EncodeOptions& options, const char* what,
+                                  EncodedFrame* out) {
   draco::Encoder encoder;
   // Sequential, explicitly: with quantisation and speed < 10 Draco would pick the kd-tree encoding,
   // which reorders points.
@@ -101,14 +101,12 @@ Status ExtractPositions(const draco::PointCloud& pc, std::vector<float>* xyz) {
   const draco::PointAttribute* att = pc.GetNamedAttribute(draco::GeometryAttribute::POSITION);
   if (att == nullptr) return DataLoss("stream has no POSITION attribute");
   if (att->num_components() != 3)
-    return DataLoss("POSITION attribute has " + std::to_string(int(att->num_components())) +
-                    " components, expected 3");
+    return DataLoss("POSITION attribute has " + std::to_string(int(att->num_components())) + " components, expected 3");
   const std::uint32_t n = pc.num_points();
   xyz->resize(std::size_t(n) * 3);
   float* dst = xyz->data();
   const bool contiguous_float = att->data_type() == draco::DT_FLOAT32 && att->byte_stride() == 12 &&
-                                att->is_mapping_identity() && att->byte_offset() == 0 &&
-                                att->buffer() != nullptr &&
+                                att->is_mapping_identity() && att->byte_offset() == 0 && att->buffer() != nullptr &&
                                 att->buffer()->data_size() >= std::size_t(n) * 12;
   if (contiguous_float) {
     std::memcpy(dst, att->buffer()->data(), std::size_t(n) * 12);
@@ -134,16 +132,19 @@ Status CheckSequentialPointCloud(std::span<const std::uint8_t> bytes, std::uint3
   StreamInfo info;
   if (Status st = InspectStream(bytes, &info); !st.ok()) return st;
   if (info.is_mesh)
-    return DataLoss("frame is a Draco mesh (edgebreaker): its vertex order is not the topology's, cannot decode "
-                    "to positions");
+    return DataLoss(
+        "frame is a Draco mesh (edgebreaker): its vertex order is not the topology's, cannot decode "
+        "to positions");
   if (!info.order_preserving)
     return DataLoss("frame is a Draco point cloud with encoder method " + std::to_string(info.method) +
                     " (kd-tree), which reorders vertices; expected the sequential encoding");
   if (info.version_major != 2)
     return DataLoss("Draco bitstream version " + std::to_string(info.version_major) + "." +
                     std::to_string(info.version_minor) + " is not supported (expected 2.x)");
-  if (info.flags != 0) return DataLoss("Draco frame has header flags " + std::to_string(info.flags) + " (metadata?); "
-                                       "frames carry positions only");
+  if (info.flags != 0)
+    return DataLoss("Draco frame has header flags " + std::to_string(info.flags) +
+                    " (metadata?); "
+                    "frames carry positions only");
   if (info.num_points < 0)
     return DataLoss("frame bytes truncated: " + std::to_string(bytes.size()) + " bytes, no point count");
   if (info.num_points != std::int64_t(expected_vertices))
@@ -154,7 +155,7 @@ Status CheckSequentialPointCloud(std::span<const std::uint8_t> bytes, std::uint3
 
 // Decodes a checked sequential point cloud with exactly one attribute and `expected_vertices` points.
 Status DecodeCheckedPointCloud(std::span<const std::uint8_t> bytes, std::uint32_t expected_vertices,
-                                    std::unique_ptr<draco::PointCloud>* out) {
+                               std::unique_ptr<draco::PointCloud>* out) {
   if (Status st = CheckSequentialPointCloud(bytes, expected_vertices); !st.ok()) return st;
   draco::DecoderBuffer buffer;
   buffer.Init(reinterpret_cast<const char*>(bytes.data()), bytes.size());
@@ -190,15 +191,15 @@ Status CheckGrid(std::span<const std::int32_t> q, const char* what) {
 
 // Encodes int32 values (num_vertices x 3) losslessly: sequential point cloud, one GENERIC INT32
 // attribute, difference prediction along vertex order (Draco then entropy-codes the corrections).
-Status EncodeInt32Cloud(std::span<const std::int32_t> values, std::uint32_t num_vertices,
-                             const EncodeOptions& options, EncodedFrame* out) {
+Status EncodeInt32Cloud(std::span<const std::int32_t> values, std::uint32_t num_vertices, const EncodeOptions& options,
+                        EncodedFrame* out) {
   draco::PointCloud pc;
   AddXyzAttribute(draco::GeometryAttribute::GENERIC, draco::DT_INT32, values, num_vertices, &pc);
   return EncodeSequentialPointCloud(pc, draco::GeometryAttribute::GENERIC, 0, options, "grid", out);
 }
 
 Status DecodeInt32Cloud(std::span<const std::uint8_t> bytes, std::uint32_t expected_vertices,
-                             std::vector<std::int32_t>* values) {
+                        std::vector<std::int32_t>* values) {
   std::unique_ptr<draco::PointCloud> pc;
   if (Status st = DecodeCheckedPointCloud(bytes, expected_vertices, &pc); !st.ok()) return st;
   const draco::PointAttribute* att = pc->attribute(0);
@@ -240,7 +241,7 @@ void Residual(int order, std::span<const std::int32_t> q, std::span<const std::i
 }  // namespace
 
 Status EncodePositions(std::span<const float> xyz, std::uint32_t num_vertices, const EncodeOptions& options,
-                            EncodedFrame* out) {
+                       EncodedFrame* out) {
   if (Status st = CheckPositions(xyz, num_vertices, options); !st.ok()) return st;
   draco::PointCloud pc;
   AddPositions(xyz, num_vertices, &pc);
@@ -249,8 +250,8 @@ Status EncodePositions(std::span<const float> xyz, std::uint32_t num_vertices, c
 }
 
 Status EncodeMeshEdgebreaker(std::span<const float> xyz, std::uint32_t num_vertices,
-                                  std::span<const std::uint32_t> triangles, const EncodeOptions& options,
-                                  EncodedFrame* out) {
+                             std::span<const std::uint32_t> triangles, const EncodeOptions& options,
+                             EncodedFrame* out) {
   if (Status st = CheckPositions(xyz, num_vertices, options); !st.ok()) return st;
   if (triangles.empty() || triangles.size() % 3 != 0)
     return InvalidArgument("triangles hold " + std::to_string(triangles.size()) +
@@ -310,15 +311,14 @@ Status InspectStream(std::span<const std::uint8_t> bytes, StreamInfo* info) {
   return Status::Ok();
 }
 
-Status DecodePositions(std::span<const std::uint8_t> bytes, std::uint32_t expected_vertices,
-                            std::vector<float>* xyz) {
+Status DecodePositions(std::span<const std::uint8_t> bytes, std::uint32_t expected_vertices, std::vector<float>* xyz) {
   std::unique_ptr<draco::PointCloud> pc;
   if (Status st = DecodeCheckedPointCloud(bytes, expected_vertices, &pc); !st.ok()) return st;
   return ExtractPositions(*pc, xyz);
 }
 
 Status DecodeMeshUnordered(std::span<const std::uint8_t> bytes, std::vector<float>* xyz,
-                                std::vector<std::uint32_t>* triangles) {
+                           std::vector<std::uint32_t>* triangles) {
   StreamInfo info;
   if (Status st = InspectStream(bytes, &info); !st.ok()) return st;
   draco::DecoderBuffer buffer;
@@ -372,7 +372,8 @@ double MaxQuantisationError(double range, int bits) { return std::ldexp(range, -
 double GridStep(double extent_m, int bits) { return extent_m > 0 ? std::ldexp(extent_m, -bits) : 0.0; }
 
 Status QuantiseToGrid(std::span<const float> xyz, double step, std::vector<std::int32_t>* q) {
-  if (!(step > 0) || !std::isfinite(step)) return InvalidArgument("grid step " + std::to_string(step) + " is not positive");
+  if (!(step > 0) || !std::isfinite(step))
+    return InvalidArgument("grid step " + std::to_string(step) + " is not positive");
   const double inv = 1.0 / step;
   q->resize(xyz.size());
   for (std::size_t i = 0; i < xyz.size(); ++i) {
@@ -392,19 +393,19 @@ void DequantiseGrid(std::span<const std::int32_t> q, double step, std::vector<fl
 }
 
 Status EncodeKeyframe(std::span<const std::int32_t> q, std::uint32_t num_vertices, const EncodeOptions& options,
-                           EncodedFrame* out) {
+                      EncodedFrame* out) {
   if (Status st = CheckCountAndSpeed(q.size(), "grid positions", "ints", num_vertices, options); !st.ok()) return st;
   if (Status st = CheckGrid(q, "keyframe"); !st.ok()) return st;
   return EncodeInt32Cloud(q, num_vertices, options, out);
 }
 
 Status EncodeDelta(std::span<const std::int32_t> q, std::span<const std::int32_t> prev1,
-                        std::span<const std::int32_t> prev2, std::uint32_t num_vertices, const EncodeOptions& options,
-                        EncodedFrame* out, int* order) {
+                   std::span<const std::int32_t> prev2, std::uint32_t num_vertices, const EncodeOptions& options,
+                   EncodedFrame* out, int* order) {
   if (Status st = CheckCountAndSpeed(q.size(), "grid positions", "ints", num_vertices, options); !st.ok()) return st;
   if (prev1.size() != q.size() || (!prev2.empty() && prev2.size() != q.size()))
-    return InvalidArgument("previous grids hold " + std::to_string(prev1.size()) + " / " + std::to_string(prev2.size()) +
-                           " values, expected " + std::to_string(q.size()));
+    return InvalidArgument("previous grids hold " + std::to_string(prev1.size()) + " / " +
+                           std::to_string(prev2.size()) + " values, expected " + std::to_string(q.size()));
   if (Status st = CheckGrid(q, "delta frame"); !st.ok()) return st;
   if (Status st = CheckGrid(prev1, "previous frame"); !st.ok()) return st;
   if (Status st = CheckGrid(prev2, "frame before the previous"); !st.ok()) return st;
@@ -424,15 +425,15 @@ Status EncodeDelta(std::span<const std::int32_t> q, std::span<const std::int32_t
 }
 
 Status DecodeKeyframe(std::span<const std::uint8_t> bytes, std::uint32_t expected_vertices,
-                           std::vector<std::int32_t>* q) {
+                      std::vector<std::int32_t>* q) {
   if (Status st = DecodeInt32Cloud(bytes, expected_vertices, q); !st.ok()) return st;
   if (Status st = CheckGrid(*q, "decoded keyframe"); !st.ok()) return DataLoss(st.message());
   return Status::Ok();
 }
 
 Status DecodeDelta(std::span<const std::uint8_t> bytes, std::uint32_t expected_vertices, int order,
-                        std::span<const std::int32_t> prev1, std::span<const std::int32_t> prev2,
-                        std::vector<std::int32_t>* q) {
+                   std::span<const std::int32_t> prev1, std::span<const std::int32_t> prev2,
+                   std::vector<std::int32_t>* q) {
   if (order != 1 && order != 2) return DataLoss("delta frame of order " + std::to_string(order) + " (1 or 2 expected)");
   const std::size_t n3 = std::size_t(expected_vertices) * 3;
   if (prev1.size() != n3 || (order == 2 && prev2.size() != n3))
@@ -442,8 +443,8 @@ Status DecodeDelta(std::span<const std::uint8_t> bytes, std::uint32_t expected_v
   if (Status st = DecodeInt32Cloud(bytes, expected_vertices, q); !st.ok()) return st;
   std::int32_t* v = q->data();
   for (std::size_t i = 0; i < n3; ++i) {
-    const std::int64_t x = order == 1 ? std::int64_t(v[i]) + prev1[i]
-                                      : std::int64_t(v[i]) + 2 * std::int64_t(prev1[i]) - prev2[i];
+    const std::int64_t x =
+        order == 1 ? std::int64_t(v[i]) + prev1[i] : std::int64_t(v[i]) + 2 * std::int64_t(prev1[i]) - prev2[i];
     if (x > kMaxGridValue || x < -kMaxGridValue)
       return DataLoss("delta frame reconstructs vertex " + std::to_string(i / 3) + " beyond the grid (" +
                       std::to_string(x) + ")");
@@ -473,7 +474,7 @@ Status FrameStreamDecoder::Start(FrameEncoding encoding, std::uint32_t num_verti
 }
 
 Status FrameStreamDecoder::Decode(std::span<const std::uint8_t> bytes, bool keyframe, std::uint32_t delta_order,
-                                       std::vector<float>* xyz) {
+                                  std::vector<float>* xyz) {
   if (!started_) return InvalidArgument("FrameStreamDecoder::Decode before Start");
   if (encoding_ == FrameEncoding::kSequentialPointCloud) {
     if (Status st = DecodePositions(bytes, num_vertices_, xyz); !st.ok()) return st;
@@ -490,8 +491,9 @@ Status FrameStreamDecoder::Decode(std::span<const std::uint8_t> bytes, bool keyf
     } else if (order == 2 && have_ < 2) {
       st = DataLoss("second-order delta frame with only one frame decoded before it");
     } else {
-      st = DecodeDelta(bytes, num_vertices_, order, last_[0], have_ >= 2 ? std::span<const std::int32_t>(last_[1])
-                                                                         : std::span<const std::int32_t>(), &scratch_);
+      st = DecodeDelta(bytes, num_vertices_, order, last_[0],
+                       have_ >= 2 ? std::span<const std::int32_t>(last_[1]) : std::span<const std::int32_t>(),
+                       &scratch_);
     }
   }
   if (!st.ok()) {

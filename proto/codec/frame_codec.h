@@ -79,13 +79,12 @@ struct EncodedFrame {
 /// order-preserving Draco point cloud. INVALID_ARGUMENT for 0 vertices, a size mismatch, a non-finite
 /// coordinate or bits out of range. `out` is overwritten (its capacity is reused).
 Status EncodePositions(std::span<const float> xyz, std::uint32_t num_vertices, const EncodeOptions& options,
-                            EncodedFrame* out);
+                       EncodedFrame* out);
 
 /// Encodes positions plus triangles (`triangles`: 3 vertex indices each) as a Draco edgebreaker mesh.
 /// Comparison only: see the file comment (vertex order is lost).
 Status EncodeMeshEdgebreaker(std::span<const float> xyz, std::uint32_t num_vertices,
-                                  std::span<const std::uint32_t> triangles, const EncodeOptions& options,
-                                  EncodedFrame* out);
+                             std::span<const std::uint32_t> triangles, const EncodeOptions& options, EncodedFrame* out);
 
 /// Decodes an order-preserving point-cloud stream of exactly `expected_vertices` positions into `xyz`
 /// (resized to expected_vertices * 3, row-major). DATA_LOSS, with a message saying what is wrong, for
@@ -93,8 +92,7 @@ Status EncodeMeshEdgebreaker(std::span<const float> xyz, std::uint32_t num_verti
 /// kd-tree point cloud; see InspectStream), a stream without a 3-component
 /// position attribute, a vertex count other than expected, or non-finite decoded values. Never crashes
 /// on any input (fuzzed in tests/codec). `xyz` is unspecified after an error.
-Status DecodePositions(std::span<const std::uint8_t> bytes, std::uint32_t expected_vertices,
-                            std::vector<float>* xyz);
+Status DecodePositions(std::span<const std::uint8_t> bytes, std::uint32_t expected_vertices, std::vector<float>* xyz);
 
 /// What a stream's 11-byte Draco header says (nothing else is decoded).
 struct StreamInfo {
@@ -104,8 +102,8 @@ struct StreamInfo {
   /// Decoded points come out in the encoder's input order: a sequential point cloud. (Kd-tree point
   /// clouds and edgebreaker meshes reorder; sequential meshes are not produced here.)
   bool order_preserving = false;
-  std::uint16_t flags = 0;      ///< Draco header flags (0x8000: metadata; never set by this encoder)
-  std::int64_t num_points = -1; ///< sequential point clouds without metadata: the point count; else -1
+  std::uint16_t flags = 0;       ///< Draco header flags (0x8000: metadata; never set by this encoder)
+  std::int64_t num_points = -1;  ///< sequential point clouds without metadata: the point count; else -1
 };
 /// DATA_LOSS if the bytes do not start with a Draco header of a known geometry kind.
 ///
@@ -120,7 +118,7 @@ Status InspectStream(std::span<const std::uint8_t> bytes, StreamInfo* info);
 /// of a dataset's topology. Trusted input only (bytes this process encoded): unlike DecodePositions it
 /// has no expected size to bound Draco's allocations by.
 Status DecodeMeshUnordered(std::span<const std::uint8_t> bytes, std::vector<float>* xyz,
-                                std::vector<std::uint32_t>* triangles);
+                           std::vector<std::uint32_t>* triangles);
 
 /// Largest extent of the bounding box of `xyz` (max over axes of max - min), the `range` Draco
 /// quantises over. 0 for empty input.
@@ -170,30 +168,30 @@ void DequantiseGrid(std::span<const std::int32_t> q, double step, std::vector<fl
 /// vertices, a size mismatch, |q| > kMaxGridValue or speeds out of range (options.quantization_bits is
 /// not used: the grid is already integer).
 Status EncodeKeyframe(std::span<const std::int32_t> q, std::uint32_t num_vertices, const EncodeOptions& options,
-                           EncodedFrame* out);
+                      EncodedFrame* out);
 
 /// Encodes a delta frame: q - prev1 (order 1), or, when `prev2` is not empty, also q - 2 prev1 + prev2
 /// (order 2), keeping whichever is smaller in bytes (order 1 on a tie). `*order` gets 1 or 2. Both
 /// predecessors are the grids of the stream's previous frames (prev1 the last one). Same checks as
 /// EncodeKeyframe on every input.
 Status EncodeDelta(std::span<const std::int32_t> q, std::span<const std::int32_t> prev1,
-                        std::span<const std::int32_t> prev2, std::uint32_t num_vertices, const EncodeOptions& options,
-                        EncodedFrame* out, int* order);
+                   std::span<const std::int32_t> prev2, std::uint32_t num_vertices, const EncodeOptions& options,
+                   EncodedFrame* out, int* order);
 
 /// Decodes a keyframe of exactly `expected_vertices` grid positions into `q`. DATA_LOSS (message says
 /// what) for empty, truncated or garbage bytes, another stream kind (float positions, mesh, kd-tree), a
 /// point count other than expected (checked from the header before Draco allocates anything), or values
 /// beyond kMaxGridValue. Never crashes on any input (fuzzed in tests/codec).
 Status DecodeKeyframe(std::span<const std::uint8_t> bytes, std::uint32_t expected_vertices,
-                           std::vector<std::int32_t>* q);
+                      std::vector<std::int32_t>* q);
 
 /// Decodes a delta frame of order 1 or 2 against the previous grids (prev2 is used by order 2 only)
 /// into `q` (which must not alias them). The same DATA_LOSS cases as DecodeKeyframe, plus an order other
 /// than 1 / 2, predecessors of the wrong size, and a reconstruction beyond kMaxGridValue (computed in
 /// 64 bits: garbage never overflows).
 Status DecodeDelta(std::span<const std::uint8_t> bytes, std::uint32_t expected_vertices, int order,
-                        std::span<const std::int32_t> prev1, std::span<const std::int32_t> prev2,
-                        std::vector<std::int32_t>* q);
+                   std::span<const std::int32_t> prev1, std::span<const std::int32_t> prev2,
+                   std::vector<std::int32_t>* q);
 
 /// A receiver's state for one stream of frames, in either order-preserving encoding, so that a client
 /// has one call per frame: Start with what the stream's header says, then Decode every frame in order.
@@ -209,8 +207,7 @@ class FrameStreamDecoder {
   /// One frame's positions in the coordinates it was encoded in (apply its placement after). `keyframe`
   /// and `delta_order` (0 or 1: first order, 2: second order) are the frame's flags; both are ignored
   /// for kSequentialPointCloud.
-  Status Decode(std::span<const std::uint8_t> bytes, bool keyframe, std::uint32_t delta_order,
-                     std::vector<float>* xyz);
+  Status Decode(std::span<const std::uint8_t> bytes, bool keyframe, std::uint32_t delta_order, std::vector<float>* xyz);
   /// The grid of the last frame decoded (kTemporalGrid; empty otherwise or after an error).
   std::span<const std::int32_t> grid() const {
     return have_ > 0 ? std::span<const std::int32_t>(last_[0]) : std::span<const std::int32_t>();
@@ -225,10 +222,10 @@ class FrameStreamDecoder {
   std::uint32_t num_vertices_ = 0;
   double step_ = 0;
   bool started_ = false;
-  int have_ = 0;                          ///< grids of previous frames held: 0, 1 or 2
-  std::vector<std::int32_t> last_[2];     ///< [0] the last frame's grid, [1] the one before
+  int have_ = 0;                       ///< grids of previous frames held: 0, 1 or 2
+  std::vector<std::int32_t> last_[2];  ///< [0] the last frame's grid, [1] the one before
   std::vector<std::int32_t> scratch_;
-  double last_range_ = 0;                 ///< sequential: QuantisationRange of the last frame
+  double last_range_ = 0;  ///< sequential: QuantisationRange of the last frame
 };
 
 }  // namespace essgraph::codec

@@ -8,6 +8,7 @@
 //   ESSGRAPH_REGENERATE_GOLDEN=1 build/tests/essgraph_codec_tests --gtest_filter='CodecGolden.*'
 // (the test then writes the files into the source tree and passes).
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 
 #include <algorithm>
 #include <array>
@@ -22,8 +23,6 @@
 #include <random>
 #include <string>
 #include <vector>
-
-#include <sys/resource.h>
 
 #include "codec/frame_codec.h"
 #include "golden.h"
@@ -66,7 +65,8 @@ TestMesh DeformedSphere(int rings, int segments, float phase = 0.0f) {
       m.triangles.insert(m.triangles.end(), {ring(i, j), ring(i, j + 1), ring(i + 1, j)});
       m.triangles.insert(m.triangles.end(), {ring(i, j + 1), ring(i + 1, j + 1), ring(i + 1, j)});
     }
-  for (int j = 0; j < segments; ++j) m.triangles.insert(m.triangles.end(), {ring(rings - 1, j), ring(rings - 1, j + 1), south});
+  for (int j = 0; j < segments; ++j)
+    m.triangles.insert(m.triangles.end(), {ring(rings - 1, j), ring(rings - 1, j + 1), south});
   return m;
 }
 
@@ -234,7 +234,8 @@ TEST(Codec, EncoderRejectsBadInput) {
   const TestMesh m = DeformedSphere(8, 8);
   EncodedFrame enc;
   EXPECT_THAT(EncodePositions({}, 0, EncodeOptions{}, &enc), StatusIs(StatusCode::kInvalidArgument));
-  EXPECT_THAT(EncodePositions(m.xyz, m.num_vertices + 1, EncodeOptions{}, &enc), StatusIs(StatusCode::kInvalidArgument));
+  EXPECT_THAT(EncodePositions(m.xyz, m.num_vertices + 1, EncodeOptions{}, &enc),
+              StatusIs(StatusCode::kInvalidArgument));
   EXPECT_THAT(EncodePositions(m.xyz, m.num_vertices, Bits(0), &enc), StatusIs(StatusCode::kInvalidArgument));
   EXPECT_THAT(EncodePositions(m.xyz, m.num_vertices, Bits(31), &enc), StatusIs(StatusCode::kInvalidArgument));
   std::vector<float> bad = m.xyz;
@@ -279,7 +280,8 @@ TEST(Codec, EmptyTruncatedAndGarbageInputAreErrors) {
     EXPECT_FALSE(st.ok()) << "prefix of " << len << " of " << enc.bytes.size() << " bytes decoded";
   }
   const std::string text = "this is not a Draco stream at all, just text";
-  st = DecodePositions(std::span(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()), m.num_vertices, &out);
+  st =
+      DecodePositions(std::span(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()), m.num_vertices, &out);
   EXPECT_THAT(st, StatusIs(StatusCode::kDataLoss));
   EXPECT_NE(st.message().find("not Draco"), std::string::npos) << st.message();
   // Random garbage, with and without a valid-looking header.
@@ -391,8 +393,9 @@ TEST(Codec, EdgebreakerOrderDependsOnlyOnConnectivity) {
     for (std::size_t i = 0; i < perm.size(); ++i) {
       double best = 1e9;
       for (std::uint32_t j = 0; j < m.num_vertices; ++j) {
-        const double d = std::max({std::abs(double(out[3 * i]) - m.xyz[3 * j]), std::abs(double(out[3 * i + 1]) - m.xyz[3 * j + 1]),
-                                   std::abs(double(out[3 * i + 2]) - m.xyz[3 * j + 2])});
+        const double d =
+            std::max({std::abs(double(out[3 * i]) - m.xyz[3 * j]), std::abs(double(out[3 * i + 1]) - m.xyz[3 * j + 1]),
+                      std::abs(double(out[3 * i + 2]) - m.xyz[3 * j + 2])});
         if (d < best) best = d, perm[i] = j;
       }
       EXPECT_LE(best, bound);
@@ -413,8 +416,9 @@ TEST(Codec, StatusToString) {
 
 // ----- golden files ---------------------------------------------------------------------------------
 
-std::filesystem::path GoldenPath(const std::string& name) { return std::filesystem::path(ESSGRAPH_CODEC_GOLDEN_DIR) / name; }
-
+std::filesystem::path GoldenPath(const std::string& name) {
+  return std::filesystem::path(ESSGRAPH_CODEC_GOLDEN_DIR) / name;
+}
 
 // Compares `enc` with the golden file `name` byte for byte (or writes it when regenerating) and returns
 // the stored bytes for a decoder-compatibility check; empty when regenerating or missing.
@@ -609,7 +613,8 @@ TEST(CodecTemporalGrid, EncoderRejectsBadInput) {
   const std::vector<float> xyz = {0.5f, 1.0f, -2.0f};
   EXPECT_THAT(QuantiseToGrid(xyz, 0.0, &out), StatusIs(StatusCode::kInvalidArgument));
   EXPECT_THAT(QuantiseToGrid(xyz, std::nan(""), &out), StatusIs(StatusCode::kInvalidArgument));
-  EXPECT_THAT(QuantiseToGrid(std::vector<float>{0, std::nanf(""), 0}, 0.001, &out), StatusIs(StatusCode::kInvalidArgument));
+  EXPECT_THAT(QuantiseToGrid(std::vector<float>{0, std::nanf(""), 0}, 0.001, &out),
+              StatusIs(StatusCode::kInvalidArgument));
   st = QuantiseToGrid(xyz, 1e-9, &out);  // 2 m / 1 nm = 2e9 > 2^28
   EXPECT_THAT(st, StatusIs(StatusCode::kInvalidArgument));
   EXPECT_NE(st.message().find("beyond the grid"), std::string::npos) << st.message();
@@ -630,7 +635,8 @@ TEST(CodecTemporalGrid, CorruptTruncatedAndMismatchedBytesAreDataLoss) {
   for (std::size_t len = 0; len < key.bytes.size(); ++len)
     EXPECT_FALSE(DecodeKeyframe(std::span(key.bytes.data(), len), kSphereVertices, &out).ok()) << "prefix " << len;
   for (std::size_t len = 0; len < delta.bytes.size(); ++len)
-    EXPECT_FALSE(DecodeDelta(std::span(delta.bytes.data(), len), kSphereVertices, 1, q0, {}, &out).ok()) << "prefix " << len;
+    EXPECT_FALSE(DecodeDelta(std::span(delta.bytes.data(), len), kSphereVertices, 1, q0, {}, &out).ok())
+        << "prefix " << len;
   // A count other than the topology's is refused from the header, before Draco allocates.
   Status st = DecodeKeyframe(key.bytes, kSphereVertices + 1, &out);
   EXPECT_THAT(st, StatusIs(StatusCode::kDataLoss));
@@ -696,7 +702,7 @@ TEST(CodecTemporalGrid, FuzzedByteFlipsNeverCrash) {
       bytes[pos] = std::uint8_t(rng());
     }
     const Status st = trial % 2 ? DecodeKeyframe(bytes, kSphereVertices, &out)
-                                     : DecodeDelta(bytes, kSphereVertices, order, q1, q0, &out);
+                                : DecodeDelta(bytes, kSphereVertices, order, q1, q0, &out);
     if (!st.ok()) {
       ++errors;
       EXPECT_FALSE(st.message().empty());
@@ -706,7 +712,8 @@ TEST(CodecTemporalGrid, FuzzedByteFlipsNeverCrash) {
     }
   }
   EXPECT_GT(errors, 0);
-  std::printf("[ fuzz     ] %d of %d corrupted grid frames refused, the rest decoded within the grid\n", errors, trials);
+  std::printf("[ fuzz     ] %d of %d corrupted grid frames refused, the rest decoded within the grid\n", errors,
+              trials);
 }
 
 TEST(CodecTemporalGrid, StreamDecoderNeedsAKeyframeFirst) {
@@ -781,7 +788,8 @@ TEST(CodecGolden, TemporalGridKeyframeAndDeltas) {
   ASSERT_TRUE(EncodeDelta(q1, q0, {}, n, {}, &d1, &order1).ok());
   ASSERT_TRUE(EncodeDelta(q2, q1, q0, n, {}, &d2, &order2).ok());
   EXPECT_EQ(order2, 2);  // constant velocity: the second-order residual is zero
-  const std::vector<std::uint8_t> gk = CompareGolden("grid20_key.drc", key), g1 = CompareGolden("grid20_delta1.drc", d1),
+  const std::vector<std::uint8_t> gk = CompareGolden("grid20_key.drc", key),
+                                  g1 = CompareGolden("grid20_delta1.drc", d1),
                                   g2 = CompareGolden("grid20_delta2.drc", d2);
   if (gk.empty() || g1.empty() || g2.empty()) return;  // regenerating
   // The stored bytes decode, as a stream, to exactly the three grids.

@@ -1,7 +1,7 @@
 // The essgraph.v1 wire contract: messages survive serialize/parse with every field value, oneofs and
 // optional presence behave as documented, and a Frame's Draco payload decodes after the round trip.
-#include <gtest/gtest.h>
 #include <google/protobuf/util/message_differencer.h>
+#include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
@@ -140,8 +140,8 @@ TEST(Proto, FrameRoundTripCarriesDecodableDraco) {
 
   const std::string& d = b.draco();
   std::vector<float> out;
-  const auto st = essgraph::codec::DecodePositions(
-      std::span(reinterpret_cast<const std::uint8_t*>(d.data()), d.size()), 50, &out);
+  const auto st =
+      essgraph::codec::DecodePositions(std::span(reinterpret_cast<const std::uint8_t*>(d.data()), d.size()), 50, &out);
   ASSERT_TRUE(st.ok()) << st.ToString();
   const double bound = essgraph::codec::MaxQuantisationError(essgraph::codec::QuantisationRange(xyz), 14);
   for (std::size_t i = 0; i < xyz.size(); ++i) EXPECT_LE(std::abs(out[i] - xyz[i]), bound);

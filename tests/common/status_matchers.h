@@ -34,9 +34,8 @@ MATCHER_P2(StatusIs, code, message_matcher,
            std::string(negation ? "isn't " : "is ") + StatusCodeName(code) + " with a matching message") {
   const Status st = testing_internal::GetStatus(arg);
   *result_listener << "which is " << st.ToString();
-  return st.code() == code &&
-         ::testing::ExplainMatchResult(::testing::MatcherCast<const std::string&>(message_matcher), st.message(),
-                                       result_listener);
+  return st.code() == code && ::testing::ExplainMatchResult(::testing::MatcherCast<const std::string&>(message_matcher),
+                                                            st.message(), result_listener);
 }
 
 MATCHER_P(StatusIs, code, std::string(negation ? "isn't " : "is ") + StatusCodeName(code)) {

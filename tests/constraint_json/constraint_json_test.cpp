@@ -122,7 +122,8 @@ TEST(ConstraintJson, RefusesBadPosesWithTheseWords) {
            {R"({"poses": {}})", expected},
            {R"({"poses": []})", "poses: 'poses' is empty"},
            {too_many, "poses: at most 1000 poses"},
-           {R"({"poses": [{"frame": 1, "time_s": 2}], "tolerance_s": "x"})", R"(poses: tolerance_s must be a number, got "x")"},
+           {R"({"poses": [{"frame": 1, "time_s": 2}], "tolerance_s": "x"})",
+            R"(poses: tolerance_s must be a number, got "x")"},
            {R"({"poses": [{"frame": 1, "time_s": 2}], "tolerance_s": 61})", "poses: tolerance_s must be in [0, 60]"},
            {R"({"poses": [{"frame": 1, "time_s": 2}], "tolerance_s": -0.5})", "poses: tolerance_s must be in [0, 60]"},
            {R"({"poses": [3]})", "poses: poses[0] must be an object"},
@@ -150,7 +151,8 @@ TEST(ConstraintJson, ChecksEachMeshWhenItsNameIsRead) {
     return mesh == "missing.obj" ? std::string("cannot open missing.obj") : std::string();
   };
   const StatusOr<Poses> ok = ParsePoses(R"({"poses": [{"mesh": "a.obj", "time_s": 0}, {"frame": 2, "time_s": 1},
-      {"mesh": "b.off", "time_s": 2}]})", check);
+      {"mesh": "b.off", "time_s": 2}]})",
+                                        check);
   ASSERT_TRUE(ok.ok()) << ok.status().ToString();
   EXPECT_EQ(seen, (std::vector<std::pair<std::size_t, std::string>>{{0, "a.obj"}, {2, "b.off"}}));
   // The mesh's refusal comes before the pose's later fields are looked at (here a missing time_s).

@@ -6,8 +6,8 @@
 
 #include "essgraph/data/dataset_file.h"
 #include "essgraph/data/dataset_loader.h"
-#include "essgraph/util/file_util.h"
 #include "essgraph/graph/graph_file.h"
+#include "essgraph/util/file_util.h"
 #include "registry.h"
 #include "status_matchers.h"
 

@@ -49,7 +49,8 @@ inline StatusOr<std::unique_ptr<EssGraphServer>> StartSeededServer(ServerOptions
   if (!s.ok()) return s.status();
   for (int i = 0; i < 1200 && !(*s)->registry().AllReady(); ++i)
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  if (!(*s)->registry().AllReady()) return UnavailableError("the server's graphs did not become ready within 2 minutes");
+  if (!(*s)->registry().AllReady())
+    return UnavailableError("the server's graphs did not become ready within 2 minutes");
   (*s)->UpdateHealth();
   return s;
 }

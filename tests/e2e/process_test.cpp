@@ -5,7 +5,6 @@
 // - Two servers started together on one cache directory both build the same graph and leave exactly one
 //   valid graph file per dataset (no temporary files); a third server reuses the cache without building.
 #include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
 #include <unistd.h>
 
 #include <algorithm>
@@ -13,15 +12,16 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
 #include "essgraph/data/dataset_file.h"
 #include "essgraph/data/dataset_loader.h"
-#include "essgraph/util/file_util.h"
-#include "essgraph/graph/graph_load.h"
-#include "essgraph/graph/graph_file.h"
 #include "essgraph/data/mesh_io.h"
+#include "essgraph/graph/graph_file.h"
+#include "essgraph/graph/graph_load.h"
+#include "essgraph/util/file_util.h"
 #include "in_process_server.h"
 #include "subprocess.h"
 
@@ -81,9 +81,12 @@ TEST(AcrossProcesses, StreamedClipEqualsTheOfflineClipWithinTheQuantisationBound
   // machine. The plans are checked to be equal below.
   const std::string budget = " --budget-ms 10000";
   const fs::path streamed = dir / "streamed", offline = dir / "offline";
-  const proc::Run c = server.Client("synth --dataset builtin --path " + Quote(path) + " --out " + Quote(streamed) + budget);
+  const proc::Run c =
+      server.Client("synth --dataset builtin --path " + Quote(path) + " --out " + Quote(streamed) + budget);
   ASSERT_EQ(c.exit_code, 0) << c.out << " (see " << server.log() << ".client-stderr)";
-  const proc::Run o = proc::Shell(kBin.cli + " synth " + Quote(kSeed) + " --dataset builtin --path " + Quote(path) + " --out " + Quote(offline) + budget, log);
+  const proc::Run o = proc::Shell(kBin.cli + " synth " + Quote(kSeed) + " --dataset builtin --path " + Quote(path) +
+                                      " --out " + Quote(offline) + budget,
+                                  log);
   ASSERT_EQ(o.exit_code, 0) << o.out << " (see " << log << ")";
 
   const json rs = ReadJson(streamed / "report.json"), ro = ReadJson(offline / "report.json");
@@ -137,10 +140,11 @@ TEST(AcrossProcesses, StreamedClipEqualsTheOfflineClipWithinTheQuantisationBound
   // The client's own figure (from the decoded local frames) is within the bound computed here.
   EXPECT_LE(rs["stream"]["max_quantisation_error_m"].get<double>(), max_bound * (1 + 1e-9));
   EXPECT_NEAR(rs["stream"]["max_quantisation_error_m"].get<double>(), step / 2, 1e-12) << "the grid's own bound";
-  std::printf("[ measured ] %u frames: max per-axis error %.1f um (frame %u); bound %.1f-%.1f um (client's: %.1f um); "
-              "worst error/bound %.2f\n",
-              frames, worst * 1e6, worst_frame, min_bound * 1e6, max_bound * 1e6,
-              rs["stream"]["max_quantisation_error_m"].get<double>() * 1e6, worst_ratio);
+  std::printf(
+      "[ measured ] %u frames: max per-axis error %.1f um (frame %u); bound %.1f-%.1f um (client's: %.1f um); "
+      "worst error/bound %.2f\n",
+      frames, worst * 1e6, worst_frame, min_bound * 1e6, max_bound * 1e6,
+      rs["stream"]["max_quantisation_error_m"].get<double>() * 1e6, worst_ratio);
   EXPECT_GT(worst, 0.0) << "frames are quantised: some error is expected (are the two runs reading the same files?)";
   EXPECT_EQ(server.Stop(), 0);
   // The two clips are ~110 MB of OBJ: kept only when something failed.
@@ -192,7 +196,8 @@ std::string CheckCacheFile(const fs::path& file, const std::string& name, const 
   opt.name = name;
   auto ds = LoadDataset(spec, opt);
   if (!ds.ok()) return ds.status().ToString();
-  if (file.filename() != name + "-" + HexU64(DatasetContentHash(*ds)) + ".esg") return "unexpected file name " + file.filename().string();
+  if (file.filename() != name + "-" + HexU64(DatasetContentHash(*ds)) + ".esg")
+    return "unexpected file name " + file.filename().string();
   const Status st = CheckGraphMatchesDataset(*g, *ds, GraphBuildOptions().params);
   return st.ok() ? "" : st.ToString();
 }
@@ -251,7 +256,8 @@ TEST(AcrossProcesses, TwoServersOnOneCacheDirectoryLeaveOneValidGraphPerDatasetA
   EXPECT_EQ(Count(text, "dataset tiny: graph loaded from cache " + (cache / names[1]).string()), 1u) << c.log();
   EXPECT_EQ(Count(text, "dataset builtin: graph loaded from cache " + (cache / names[0]).string()), 1u) << c.log();
   EXPECT_EQ(Count(text, "building the essential graph"), 0u) << c.log();
-  EXPECT_EQ(Count(text, "; rebuilding"), 0u) << c.log();  // the registry's "cache ... refused / is stale (...); rebuilding"
+  EXPECT_EQ(Count(text, "; rebuilding"), 0u)
+      << c.log();  // the registry's "cache ... refused / is stale (...); rebuilding"
   EXPECT_EQ(proc::ReadText(cache / names[1]), tiny_bytes) << "the reused cache file was not rewritten";
   std::size_t after = 0;
   for ([[maybe_unused]] const auto& e : fs::directory_iterator(cache)) ++after;

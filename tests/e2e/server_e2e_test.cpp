@@ -10,8 +10,8 @@
 #include <thread>
 
 #include "codec/frame_codec.h"
-#include "essgraph/v1/essgraph.grpc.pb.h"
 #include "essgraph/synth/motion_stream.h"
+#include "essgraph/v1/essgraph.grpc.pb.h"
 #include "in_process_server.h"
 #include "synth_session.h"
 
@@ -96,7 +96,8 @@ essgraph::Status Decode(codec::FrameStreamDecoder& dec, const v1::Frame& f, std:
 }
 
 /// Decodes every frame in order: local positions, and the grids (temporal grid only).
-void DecodeAll(const Received& r, std::vector<std::vector<float>>* local, std::vector<std::vector<std::int32_t>>* grids) {
+void DecodeAll(const Received& r, std::vector<std::vector<float>>* local,
+               std::vector<std::vector<std::int32_t>>* grids) {
   codec::FrameStreamDecoder dec;
   ASSERT_TRUE(Start(dec, r.header).ok());
   for (const v1::Frame& f : r.frames) {
@@ -129,7 +130,8 @@ PlanFrames PlanFramesOf(const ServingDataset& sd, const v1::SynthesizeRequest& r
     auto w = world->Next(true);
     EXPECT_TRUE(m.ok() && w.ok());
     if (m->blended) {
-      auto local = TransitionFrameLocal(sd.dataset, sd.graph, sd.index, *sd.interpolation, std::size_t(m->edge), m->step);
+      auto local =
+          TransitionFrameLocal(sd.dataset, sd.graph, sd.index, *sd.interpolation, std::size_t(m->edge), m->step);
       EXPECT_TRUE(local.ok());
       out.local.push_back(std::move(*local));
     } else {
@@ -238,7 +240,8 @@ TEST_F(ServerE2E, StreamedFramesAreExactlyWhatThePlanEncodes) {
     std::vector<float> offline;
     ASSERT_TRUE(Decode(offline_dec, *f, &offline).ok());
     double worst = 0;
-    for (std::size_t i = 0; i < offline.size(); ++i) worst = std::max(worst, double(std::abs(offline[i] - streamed[k][i])));
+    for (std::size_t i = 0; i < offline.size(); ++i)
+      worst = std::max(worst, double(std::abs(offline[i] - streamed[k][i])));
     ASSERT_EQ(worst, 0.0) << "frame " << k << ": the same request streams the same bytes";
     EXPECT_EQ(f->draco(), frames[k].draco()) << "frame " << k;
     EXPECT_EQ(f->keyframe(), frames[k].keyframe()) << "frame " << k;
@@ -291,17 +294,18 @@ TEST_F(ServerE2E, DefaultStreamIsTheGridOfThePlansFramesWithinHalfAStep) {
     const FramePositions& p = plan.local[k];
     ASSERT_TRUE(codec::QuantiseToGrid(std::span<const float>(p.data(), std::size_t(p.size())), step, &q).ok());
     ASSERT_EQ(grids[k], q) << "frame " << k << (f.keyframe() ? " (keyframe)" : " (delta)");
-    for (std::size_t i = 0; i < q.size(); ++i) local_err = std::max(local_err, double(std::abs(local[k][i] - p.data()[i])));
+    for (std::size_t i = 0; i < q.size(); ++i)
+      local_err = std::max(local_err, double(std::abs(local[k][i] - p.data()[i])));
     // World space as the clients write it: y within step / 2; the horizontal error is the local one
     // rotated, so its length is within sqrt(2) step / 2. Compared with MotionStream's own world frames
     // (blends: the placed target-coordinate blend, which matches MotionStream to float rounding).
     std::vector<float> w = local[k];
     Place(f.placement(), w);
-    const FramePositions ref = f.blended() ? PlaceFrame(FrameView(p.data(), p.rows(), 3),
-                                                        FloorMotion::FromYaw(f.placement().yaw_rad(),
-                                                                             Eigen::Vector2d(f.placement().x_m(),
-                                                                                             f.placement().z_m())))
-                                           : plan.world[k];
+    const FramePositions ref =
+        f.blended() ? PlaceFrame(FrameView(p.data(), p.rows(), 3),
+                                 FloorMotion::FromYaw(f.placement().yaw_rad(),
+                                                      Eigen::Vector2d(f.placement().x_m(), f.placement().z_m())))
+                    : plan.world[k];
     for (Eigen::Index v = 0; v < ref.rows(); ++v) {
       y_err = std::max(y_err, double(std::abs(w[3 * v + 1] - ref(v, 1))));
       world_err = std::max(world_err, std::hypot(double(w[3 * v]) - ref(v, 0), double(w[3 * v + 2]) - ref(v, 2)));
@@ -313,9 +317,10 @@ TEST_F(ServerE2E, DefaultStreamIsTheGridOfThePlansFramesWithinHalfAStep) {
   EXPECT_LE(world_err, std::sqrt(2.0) * 0.5 * step + rounding);
   EXPECT_GT(keyframes, 1u);
   EXPECT_LT(keyframes * 4, h.frame_count()) << "mostly deltas";
-  std::printf("[ grid     ] %zu frames, %u keyframes, %u second-order deltas; step %.4f mm, max error local %.4f mm, "
-              "world y %.4f mm, world horizontal %.4f mm\n",
-              r.frames.size(), keyframes, second_order, 1e3 * step, 1e3 * local_err, 1e3 * y_err, 1e3 * world_err);
+  std::printf(
+      "[ grid     ] %zu frames, %u keyframes, %u second-order deltas; step %.4f mm, max error local %.4f mm, "
+      "world y %.4f mm, world horizontal %.4f mm\n",
+      r.frames.size(), keyframes, second_order, 1e3 * step, 1e3 * local_err, 1e3 * y_err, 1e3 * world_err);
 }
 
 TEST_F(ServerE2E, ExplicitSequentialPointCloudIsSentOnRequest) {
@@ -339,14 +344,15 @@ TEST_F(ServerE2E, ExplicitSequentialPointCloudIsSentOnRequest) {
     // makes of them (what the server sent before the temporal grid), and decodes on its own.
     const FramePositions& p = plan.local[k];
     codec::EncodedFrame enc;
-    ASSERT_TRUE(codec::EncodePositions(std::span<const float>(p.data(), std::size_t(p.size())),
-                                       std::uint32_t(p.rows()), {}, &enc)
+    ASSERT_TRUE(codec::EncodePositions(std::span<const float>(p.data(), std::size_t(p.size())), std::uint32_t(p.rows()),
+                                       {}, &enc)
                     .ok());
     ASSERT_EQ(f.draco(), std::string(enc.bytes.begin(), enc.bytes.end())) << "frame " << k;
     std::vector<float> xyz;
-    ASSERT_TRUE(codec::DecodePositions(std::span(reinterpret_cast<const std::uint8_t*>(f.draco().data()), f.draco().size()),
-                                       r.header.vertex_count(), &xyz)
-                    .ok());
+    ASSERT_TRUE(
+        codec::DecodePositions(std::span(reinterpret_cast<const std::uint8_t*>(f.draco().data()), f.draco().size()),
+                               r.header.vertex_count(), &xyz)
+            .ok());
   }
 }
 
@@ -502,7 +508,6 @@ TEST_F(ServerE2E, CancelledStreamStopsAndCapsAreEnforced) {
     readers[i]->Finish();
   }
 }
-
 
 }  // namespace
 }  // namespace essgraph::server

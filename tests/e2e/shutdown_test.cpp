@@ -17,7 +17,8 @@ namespace {
 
 namespace health = grpc::health::v1;
 
-health::HealthCheckResponse::ServingStatus Health(const std::shared_ptr<grpc::Channel>& ch, const std::string& service) {
+health::HealthCheckResponse::ServingStatus Health(const std::shared_ptr<grpc::Channel>& ch,
+                                                  const std::string& service) {
   grpc::ClientContext ctx;
   ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
   health::HealthCheckRequest req;

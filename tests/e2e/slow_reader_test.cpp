@@ -81,10 +81,11 @@ TEST(SlowReader, ServerStopsProducingWhileTheClientDoesNotReadAndACancelReleases
   std::this_thread::sleep_for(std::chrono::seconds(2));
   const v1::GetServerStatsResponse later = Stats(*stats_stub);
   EXPECT_EQ(later.frames_total(), stalled.frames_total()) << "the server produced frames nobody read";
-  std::printf("[ measured ] clip %u frames (~%llu B each); while the client did not read, the server produced %llu frames, "
-              "%llu B beyond the one frame read (window %d B)\n",
-              clip_frames, static_cast<unsigned long long>(read_bytes), static_cast<unsigned long long>(produced),
-              static_cast<unsigned long long>(ahead_bytes), kWindowBytes);
+  std::printf(
+      "[ measured ] clip %u frames (~%llu B each); while the client did not read, the server produced %llu frames, "
+      "%llu B beyond the one frame read (window %d B)\n",
+      clip_frames, static_cast<unsigned long long>(read_bytes), static_cast<unsigned long long>(produced),
+      static_cast<unsigned long long>(ahead_bytes), kWindowBytes);
   // Bounded by the window, not by the clip (10+ MB): measured here 6 frames / 79,942 B ahead (the 64 KiB
   // window plus the one write in flight) on an idle machine, 10 frames / 143,932 B under ctest -j2 (gRPC
   // updates the window as the reads of the header and first frame are consumed, and opens it by what a
@@ -120,7 +121,8 @@ TEST(SlowReader, ServerStopsProducingWhileTheClientDoesNotReadAndACancelReleases
   EXPECT_EQ(after.open_streams(), 0u) << "a cancelled stream is released";
   const v1::GetServerStatsResponse final_stats = SettledStats(*stats_stub, /*quiet=*/5, &settled);
   EXPECT_TRUE(settled);
-  EXPECT_LT(final_stats.frames_total() - before.frames_total(), clip_frames) << "the cancelled clip was not produced to its end";
+  EXPECT_LT(final_stats.frames_total() - before.frames_total(), clip_frames)
+      << "the cancelled clip was not produced to its end";
   EXPECT_EQ(final_stats.streams_total() - before.streams_total(), 1u);
 }
 

@@ -63,7 +63,7 @@ v1::SynthesizeRequest GoldenRequest(v1::FrameEncoding encoding) {
   p->set_tolerance_s(0.1);
   r.mutable_encoding()->set_quantization_bits(14);  // the default, spelled out
   r.mutable_encoding()->set_encoding(encoding);
-  r.set_search_budget_ms(10000);                    // the dynamic programme is exact; a budget never cuts it here
+  r.set_search_budget_ms(10000);  // the dynamic programme is exact; a budget never cuts it here
   return r;
 }
 
@@ -199,7 +199,8 @@ void CheckGoldenStream(EssGraphServer* server, v1::FrameEncoding encoding, const
   EXPECT_EQ(h.vertex_count(), server->registry().Ready("builtin").value()->dataset.num_vertices());
   EXPECT_EQ(h.encoding().quantization_bits(), 14u);
   const bool grid = encoding != v1::FRAME_ENCODING_SEQUENTIAL_POINT_CLOUD;
-  EXPECT_EQ(h.encoding().encoding(), grid ? v1::FRAME_ENCODING_TEMPORAL_GRID : v1::FRAME_ENCODING_SEQUENTIAL_POINT_CLOUD);
+  EXPECT_EQ(h.encoding().encoding(),
+            grid ? v1::FRAME_ENCODING_TEMPORAL_GRID : v1::FRAME_ENCODING_SEQUENTIAL_POINT_CLOUD);
   ASSERT_EQ(h.timing_error_frames_size(), 3);
   CheckGolden(prefix, 0, header_bytes);
 

@@ -2,12 +2,12 @@
 // bounded request counts, a few seconds each. Assertions are on counts and states read from
 // essgraph-load's --json report and `essgraph-client stats --json`, never on times.
 #include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
 #include <unistd.h>
 
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -21,7 +21,7 @@ using nlohmann::json;
 
 const essgraph::proc::Binaries kBin{ESSGRAPH_SERVER_BIN, ESSGRAPH_CLIENT_BIN, ESSGRAPH_CLI_BIN};
 const std::string kLoad = ESSGRAPH_LOAD_BIN;
-const fs::path kWork = ESSGRAPH_LOAD_TEST_DIR;   // cache and logs, in the build tree
+const fs::path kWork = ESSGRAPH_LOAD_TEST_DIR;    // cache and logs, in the build tree
 const fs::path kSeed = ESSGRAPH_LOAD_SEED_GRAPH;  // the ctest fixture's graph of the built-in character
 const fs::path kExamples = ESSGRAPH_EXAMPLES_DIR;
 
@@ -39,8 +39,8 @@ Run Shell(const std::string& cmd) { return essgraph::proc::Shell(cmd, CommandsLo
 class ServerProcess : public essgraph::proc::ServerProcess {
  public:
   ServerProcess(std::vector<std::string> extra, const std::string& name)
-      : essgraph::proc::ServerProcess(kBin, Seeded(kWork / "cache"), kWork / (name + "-" + std::to_string(getpid()) + ".log"),
-                                         std::move(extra)) {}
+      : essgraph::proc::ServerProcess(kBin, Seeded(kWork / "cache"),
+                                      kWork / (name + "-" + std::to_string(getpid()) + ".log"), std::move(extra)) {}
 
  private:
   static fs::path Seeded(const fs::path& cache) {
@@ -51,7 +51,8 @@ class ServerProcess : public essgraph::proc::ServerProcess {
 
 /// Runs essgraph-load with --json against `server`; the parsed report (or a json null and a failure).
 json Load(const ServerProcess& server, const std::string& args) {
-  const Run r = Shell(kLoad + " --server " + server.address() + " --json --server-pid " + std::to_string(server.pid()) + " " + args);
+  const Run r = Shell(kLoad + " --server " + server.address() + " --json --server-pid " + std::to_string(server.pid()) +
+                      " " + args);
   EXPECT_EQ(r.exit_code, 0) << "essgraph-load " << args << " (see " << CommandsLog().string() << ")";
   json j = json::parse(r.out, nullptr, false);
   EXPECT_FALSE(j.is_discarded()) << r.out;
@@ -80,7 +81,8 @@ bool LoadTest::ready_ = false;
 TEST_F(LoadTest, BoundedRequestsOverTwoConnectionsAllSucceed) {
   const auto before = server_->Stats();
   ASSERT_TRUE(before);
-  const json j = Load(*server_, "--path " + PathJson() + " --poses " + PosesJson() + " --concurrency 8 --connections 2 --requests 32");
+  const json j = Load(
+      *server_, "--path " + PathJson() + " --poses " + PosesJson() + " --concurrency 8 --connections 2 --requests 32");
   ASSERT_TRUE(j.is_object());
   EXPECT_EQ(j["ok"], 32);
   EXPECT_TRUE(j["failed"].empty()) << j["failed"].dump() << " " << j["failed_examples"].dump();
@@ -99,7 +101,9 @@ TEST_F(LoadTest, BoundedRequestsOverTwoConnectionsAllSucceed) {
   // Every stream named its dataset in the routing header (x-essgraph-dataset, for Envoy's ring hash).
   const auto after = server_->Stats();
   ASSERT_TRUE(after);
-  EXPECT_EQ((*after)["dataset_header_streams"].get<std::int64_t>() - (*before)["dataset_header_streams"].get<std::int64_t>(), 32);
+  EXPECT_EQ(
+      (*after)["dataset_header_streams"].get<std::int64_t>() - (*before)["dataset_header_streams"].get<std::int64_t>(),
+      32);
 }
 
 TEST_F(LoadTest, DecodeAndFrameRangeCountEveryFrame) {
@@ -121,8 +125,9 @@ TEST_F(LoadTest, CancelledStreamsLeaveNoOpenStream) {
 }
 
 TEST_F(LoadTest, RandomCancelPointsIncludingBeforeTheHeaderLeaveNoOpenStream) {
-  const json j = Load(*server_, "--path " + PathJson() + " --poses " + PosesJson() +
-                                    " --concurrency 16 --connections 4 --requests 80 --cancel-after 40 --cancel-random --seed 7");
+  const json j =
+      Load(*server_, "--path " + PathJson() + " --poses " + PosesJson() +
+                         " --concurrency 16 --connections 4 --requests 80 --cancel-after 40 --cancel-random --seed 7");
   ASSERT_TRUE(j.is_object());
   EXPECT_TRUE(j["failed"].empty()) << j["failed_examples"].dump();
   EXPECT_EQ(j["ok"].get<std::uint64_t>() + j["cancelled"].get<std::uint64_t>(), 80u);
@@ -133,8 +138,9 @@ TEST_F(LoadTest, RandomCancelPointsIncludingBeforeTheHeaderLeaveNoOpenStream) {
 TEST_F(LoadTest, SlowReadersAndNormalClientsWithDurationAndRamp) {
   // 4 slow readers (30 fps) and 4 normal readers for 2 s: streams still open at the end are cut, which is
   // not a failure; both groups report frames.
-  const json j = Load(*server_, "--poses " + PosesJson() +
-                                    " --concurrency 8 --connections 2 --slow-readers 4 --slow-fps 30 --duration 2 --ramp 0.5");
+  const json j =
+      Load(*server_, "--poses " + PosesJson() +
+                         " --concurrency 8 --connections 2 --slow-readers 4 --slow-fps 30 --duration 2 --ramp 0.5");
   ASSERT_TRUE(j.is_object());
   EXPECT_TRUE(j["failed"].empty()) << j["failed_examples"].dump();
   ASSERT_TRUE(j["groups"].contains("slow"));
@@ -166,7 +172,8 @@ TEST_F(LoadTest, MixFileWithBothConstraintKinds) {
 
 TEST_F(LoadTest, VariedRequestsAreAllPlannedAndServed) {
   // --vary makes every request distinct (turned / scaled path, scaled pose times): all still valid.
-  const json j = Load(*server_, "--path " + PathJson() + " --poses " + PosesJson() + " --vary --concurrency 4 --requests 12 --seed 3");
+  const json j = Load(
+      *server_, "--path " + PathJson() + " --poses " + PosesJson() + " --vary --concurrency 4 --requests 12 --seed 3");
   ASSERT_TRUE(j.is_object());
   EXPECT_EQ(j["ok"], 12);
   EXPECT_TRUE(j["failed"].empty()) << j["failed_examples"].dump();
@@ -181,7 +188,10 @@ TEST_F(LoadTest, UnknownDatasetIsCountedAsNotFound) {
 }
 
 TEST_F(LoadTest, BadCommandLinesAreRefusedBeforeConnecting) {
-  EXPECT_EQ(Shell(kLoad + " --server 127.0.0.1:1 --poses " + PosesJson() + " --concurrency 2 --slow-readers 3 --slow-fps 5").exit_code, 2);
+  EXPECT_EQ(
+      Shell(kLoad + " --server 127.0.0.1:1 --poses " + PosesJson() + " --concurrency 2 --slow-readers 3 --slow-fps 5")
+          .exit_code,
+      2);
   EXPECT_EQ(Shell(kLoad + " --server 127.0.0.1:1 --concurrency 2").exit_code, 2);  // no request given
   EXPECT_EQ(Shell(kLoad + " --server 127.0.0.1:1 --path " + (kWork / "missing.json").string()).exit_code, 1);
 }
@@ -193,7 +203,8 @@ TEST(LoadAdmissionTest, OverTheCapTheExcessGetsResourceExhaustedAndNothingElse) 
   ServerProcess server({"--max-streams", "4"}, "server-cap4");
   ASSERT_TRUE(server.WaitReady()) << "see " << server.log();
   // Every admitted stream is read at 10 fps for 20 frames (about 2 s), so all 8 calls meet 4 open streams.
-  const json j = Load(server, "--poses " + PosesJson() + " --concurrency 8 --requests 8 --slow-readers 8 --slow-fps 10 --frames 20");
+  const json j = Load(
+      server, "--poses " + PosesJson() + " --concurrency 8 --requests 8 --slow-readers 8 --slow-fps 10 --frames 20");
   ASSERT_TRUE(j.is_object());
   const std::uint64_t ok = j["ok"], failed = j["failed_total"];
   EXPECT_EQ(ok + failed, 8u);
@@ -202,7 +213,8 @@ TEST(LoadAdmissionTest, OverTheCapTheExcessGetsResourceExhaustedAndNothingElse) 
   for (const auto& [code, n] : j["failed"].items()) EXPECT_EQ(code, "RESOURCE_EXHAUSTED") << n;
   EXPECT_EQ(j["server_max_streams"], 4);
   // Closed loop over the cap: rejected slots retry at once, so rejections pile up; still nothing else.
-  const json k = Load(server, "--poses " + PosesJson() + " --concurrency 12 --connections 3 --requests 60 --frames 30 --ramp 0.5");
+  const json k =
+      Load(server, "--poses " + PosesJson() + " --concurrency 12 --connections 3 --requests 60 --frames 30 --ramp 0.5");
   ASSERT_TRUE(k.is_object());
   EXPECT_EQ(k["ok"].get<std::uint64_t>() + k["failed_total"].get<std::uint64_t>(), 60u);
   EXPECT_GE(k["ok"].get<std::uint64_t>(), 1u);

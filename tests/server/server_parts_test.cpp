@@ -65,7 +65,7 @@ TEST(EncodedFrameCache, EvictsTheLeastRecentlyUsedWithinTheByteBudget) {
   cache.Put(Key(1), Bytes(100));
   cache.Put(Key(2), Bytes(100));
   ASSERT_NE(cache.Get(Key(1)), nullptr);  // 1 is now more recent than 2
-  cache.Put(Key(3), Bytes(100));           // 300 > 250: the least recent (2) goes
+  cache.Put(Key(3), Bytes(100));          // 300 > 250: the least recent (2) goes
   EXPECT_NE(cache.Get(Key(1)), nullptr);
   EXPECT_EQ(cache.Get(Key(2)), nullptr);
   EXPECT_NE(cache.Get(Key(3)), nullptr);
@@ -153,7 +153,8 @@ TEST(PlanPool, RunsJobsConcurrentlyAndReportsWhatIsRunning) {
       --inside;
     });
   pool.Submit([] {});
-  for (int spin = 0; spin < 5000 && pool.running() < 2; ++spin) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  for (int spin = 0; spin < 5000 && pool.running() < 2; ++spin)
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
   EXPECT_EQ(pool.running(), 2u);
   EXPECT_EQ(pool.queued(), 1u);
   release = true;

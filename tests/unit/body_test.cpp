@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstring>
 #include <numbers>
+
 #include "status_matchers.h"
 
 namespace essgraph {

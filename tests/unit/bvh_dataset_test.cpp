@@ -4,8 +4,8 @@
 #include <fstream>
 
 #include "essgraph/data/dataset_loader.h"
-#include "test_data.h"
 #include "status_matchers.h"
+#include "test_data.h"
 
 namespace essgraph {
 namespace {
@@ -17,10 +17,16 @@ fs::path BandaiManifest(const std::string& tmpl) {
   const fs::path m = testing::ScratchDir() / "bandai.json";
   std::ofstream(m) << R"({"name": "bandai", "units": "cm", "fps": 30, "template": )" << tmpl << R"(,
     "clips": [
-      {"name": "walk", "bvh": ")" << (b / "dataset-2_walk_normal_001.bvh").string() << R"(", "labels": ["walk"]},
-      {"name": "run", "bvh": ")" << (b / "dataset-2_run_normal_001.bvh").string() << R"(", "labels": ["run"]},
-      {"name": "left", "bvh": ")" << (b / "dataset-2_walk-turn-left_normal_001.bvh").string() << R"(", "labels": ["walk", "turn_left"]},
-      {"name": "right", "bvh": ")" << (b / "dataset-2_walk-turn-right_normal_001.bvh").string() << R"(", "labels": ["walk", "turn_right"],
+      {"name": "walk", "bvh": ")"
+                   << (b / "dataset-2_walk_normal_001.bvh").string() << R"(", "labels": ["walk"]},
+      {"name": "run", "bvh": ")"
+                   << (b / "dataset-2_run_normal_001.bvh").string() << R"(", "labels": ["run"]},
+      {"name": "left", "bvh": ")"
+                   << (b / "dataset-2_walk-turn-left_normal_001.bvh").string()
+                   << R"(", "labels": ["walk", "turn_left"]},
+      {"name": "right", "bvh": ")"
+                   << (b / "dataset-2_walk-turn-right_normal_001.bvh").string()
+                   << R"(", "labels": ["walk", "turn_right"],
        "first_frame": 10, "last_frame": 69}]})";
   return m;
 }

@@ -9,8 +9,8 @@
 #include <fstream>
 #include <sstream>
 
-#include "test_data.h"
 #include "status_matchers.h"
+#include "test_data.h"
 
 namespace essgraph {
 namespace {

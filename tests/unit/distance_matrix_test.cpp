@@ -13,8 +13,8 @@
 
 #include "essgraph/data/dataset_loader.h"
 #include "essgraph/metric/pose_distance.h"
-#include "test_data.h"
 #include "status_matchers.h"
+#include "test_data.h"
 
 namespace essgraph {
 namespace {

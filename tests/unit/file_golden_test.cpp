@@ -11,8 +11,8 @@
 #include "essgraph/data/dataset_file.h"
 #include "essgraph/graph/graph_file.h"
 #include "golden.h"
-#include "tiny_graph.h"
 #include "status_matchers.h"
+#include "tiny_graph.h"
 
 namespace essgraph {
 namespace {

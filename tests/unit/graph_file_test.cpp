@@ -3,9 +3,9 @@
 #include <gtest/gtest.h>
 
 #include "essgraph/util/file_util.h"
+#include "status_matchers.h"
 #include "test_data.h"
 #include "tiny_graph.h"
-#include "status_matchers.h"
 
 namespace essgraph {
 namespace {

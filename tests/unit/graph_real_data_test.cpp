@@ -4,11 +4,11 @@
 #include <fstream>
 
 #include "essgraph/data/dataset_loader.h"
-#include "essgraph/metric/distance_matrix.h"
 #include "essgraph/graph/essential_graph.h"
 #include "essgraph/graph/graph_build.h"
 #include "essgraph/graph/graph_file.h"
 #include "essgraph/graph/graph_stats.h"
+#include "essgraph/metric/distance_matrix.h"
 #include "test_data.h"
 
 namespace essgraph {
@@ -20,8 +20,10 @@ StatusOr<Dataset> Horse() {
   const fs::path root = testing::ExtractedData();
   const fs::path manifest = fs::temp_directory_path() / "essgraph_tests_horse.json";
   std::ofstream(manifest) << R"({"name": "horse", "clips": [
-      {"name": "gallop", "frames": ")" + (root / "horse-gallop").string() + R"(", "labels": ["gallop"], "cyclic": true},
-      {"name": "poses", "frames": ")" + (root / "horse-poses").string() + R"(", "fps": 30, "labels": ["pose"]}]})";
+      {"name": "gallop", "frames": ")" +
+                                 (root / "horse-gallop").string() + R"(", "labels": ["gallop"], "cyclic": true},
+      {"name": "poses", "frames": ")" +
+                                 (root / "horse-poses").string() + R"(", "fps": 30, "labels": ["pose"]}]})";
   return LoadDataset(manifest.string());
 }
 

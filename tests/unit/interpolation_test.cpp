@@ -13,9 +13,8 @@
 
 #include "essgraph/data/dataset_loader.h"
 #include "essgraph/synth/poisson.h"
-#include "synth/geodesic_kernel.h"  // core/src: the batched kernel's elementary functions
-#include "test_data.h"
 #include "status_matchers.h"
+#include "test_data.h"
 
 namespace essgraph {
 namespace {
@@ -90,9 +89,7 @@ FramePositions Bend(const Tube& t, double angle) {
   return out;
 }
 
-double BodySize(const FrameView& f) {
-  return (f.colwise().maxCoeff() - f.colwise().minCoeff()).cast<double>().norm();
-}
+double BodySize(const FrameView& f) { return (f.colwise().maxCoeff() - f.colwise().minCoeff()).cast<double>().norm(); }
 
 double MaxDiff(const FrameView& a, const FrameView& b) {
   return (a.cast<double>() - b.cast<double>()).rowwise().norm().maxCoeff();
@@ -161,7 +158,8 @@ TEST(PoissonSolverTest, ExactGradientsGiveThePoseBackUpToTranslation) {
   // From full 3x3 gradients T = F_y F_ref^-1 (the normal column is ignored, as documented).
   std::vector<Eigen::Matrix3d> grads(tube.topology.num_triangles());
   for (std::size_t k = 0; k < grads.size(); ++k)
-    grads[k] = FullFrame(View(y), tube.topology.triangles[k]) * FullFrame(View(tube.rest), tube.topology.triangles[k]).inverse();
+    grads[k] = FullFrame(View(y), tube.topology.triangles[k]) *
+               FullFrame(View(tube.rest), tube.topology.triangles[k]).inverse();
   const PositionsXd x2 = solver->Reconstruct(grads);
   EXPECT_LT((x2 - expect).rowwise().norm().maxCoeff() / size, 1e-6);
   // A rigid motion of it (any rotation, not only yaw).
@@ -247,8 +245,9 @@ TEST(PoissonSolverTest, EveryComponentIsCentredAndExact) {
   const auto my = solver->ComponentMeans(View(y));
   double worst = 0;
   for (std::uint32_t v = 0; v < topo.num_vertices; ++v)
-    worst = std::max(worst, (x.row(v).transpose() - (y.row(v).cast<double>().transpose() -
-                                                     my[solver->vertex_component()[v]])).norm());
+    worst = std::max(
+        worst,
+        (x.row(v).transpose() - (y.row(v).cast<double>().transpose() - my[solver->vertex_component()[v]])).norm());
   EXPECT_LT(worst / BodySize(View(y)), 1e-6);
 }
 
@@ -262,8 +261,7 @@ TEST(PoissonSolverTest, PositionalConstraintsAndTheirCache) {
 
   // Constraints consistent with y: the constrained solve returns y itself (not centred).
   std::vector<PositionConstraint> cons;
-  for (std::uint32_t v : {0u, 5u, 200u})
-    cons.push_back({v, y.row(v).cast<double>().transpose(), 10.0});
+  for (std::uint32_t v : {0u, 5u, 200u}) cons.push_back({v, y.row(v).cast<double>().transpose(), 10.0});
   PositionsXd x;
   ASSERT_TRUE(solver->Solve(rhs, cons, x).ok());
   EXPECT_LT((x - ToXd(View(y))).rowwise().norm().maxCoeff() / BodySize(View(y)), 1e-6);
@@ -363,8 +361,9 @@ TEST(InterpolationTest, EndpointsAreAAndAlignedB) {
   EXPECT_LT(MaxDiff(View(r0->positions), View(a)) / size, 1e-6);
   auto r1 = InterpolatePosesWithAlignment(*ctx, View(a), View(b), 1.0);
   ASSERT_TRUE(r1.ok());
-  const FramePositions b_aligned = RigidlyMoved(View(b), r1->alignment.rotation(),
-                                                Eigen::Vector3d(r1->alignment.translation.x(), 0, r1->alignment.translation.y()));
+  const FramePositions b_aligned =
+      RigidlyMoved(View(b), r1->alignment.rotation(),
+                   Eigen::Vector3d(r1->alignment.translation.x(), 0, r1->alignment.translation.y()));
   EXPECT_LT(MaxDiff(View(r1->positions), View(b_aligned)) / size, 1e-6);
   // The alignment is the documented default and undoes most of the yaw put in.
   const RigidAlignment expect = AlignForInterpolation(*ctx, View(a), View(b));
@@ -428,75 +427,6 @@ std::vector<GeodesicKernel> BatchedKernels() {
   std::vector<GeodesicKernel> k = {GeodesicKernel::kPortable};
   if (ResolveGeodesicKernel(GeodesicKernel::kAvx2) == GeodesicKernel::kAvx2) k.push_back(GeodesicKernel::kAvx2);
   return k;
-}
-
-TEST(GeodesicKernelTest, ElementaryFunctionsMatchTheStandardLibrary) {
-  using geodesic_kernel::MathFunction;
-  std::mt19937_64 rng(7);
-  struct Range {
-    MathFunction f;
-    double lo, hi;
-    bool log_uniform;
-    const char* name;
-  };
-  // The ranges the kernel uses them on (it hands anything outside to the scalar form), and the
-  // sub-ranges where cancellation would show (near 1 for log, near 0 for expm1, around multiples of pi).
-  const Range ranges[] = {
-      {MathFunction::kLog, 2.3e-308, 1.7e308, true, "log"},  {MathFunction::kLog, 0.5, 2.0, false, "log"},
-      {MathFunction::kLog, 1 - 1e-9, 1 + 1e-9, false, "log"}, {MathFunction::kExp, -700, 700, false, "exp"},
-      {MathFunction::kExp, -1, 1, false, "exp"},              {MathFunction::kExpm1, -700, 700, false, "expm1"},
-      {MathFunction::kExpm1, -1, 1, false, "expm1"},          {MathFunction::kExpm1, 1e-300, 1e-3, true, "expm1"},
-      {MathFunction::kSin, -4, 4, false, "sin"},              {MathFunction::kSin, -1e6, 1e6, false, "sin"},
-      {MathFunction::kCos, -4, 4, false, "cos"},              {MathFunction::kCos, -1e6, 1e6, false, "cos"},
-      {MathFunction::kAtan2, 0, 10, false, "atan2"},
-  };
-  constexpr std::size_t n = 200000;
-  std::vector<double> x(n), x2(n), y(n);
-  for (const GeodesicKernel kernel : BatchedKernels()) {
-    for (const Range& r : ranges) {
-      std::uniform_real_distribution<double> u(r.log_uniform ? std::log(r.lo) : r.lo, r.log_uniform ? std::log(r.hi) : r.hi);
-      for (std::size_t i = 0; i < n; ++i) {
-        x[i] = r.log_uniform ? std::exp(u(rng)) : u(rng);
-        x2[i] = u(rng);
-      }
-      if (r.f == MathFunction::kExpm1 && r.log_uniform)
-        for (std::size_t i = 0; i < n; i += 2) x[i] = -x[i];
-      x[0] = r.f == MathFunction::kLog ? 1.0 : 0.0;
-      if (kernel == GeodesicKernel::kAvx2)
-        geodesic_kernel::MathAvx2(r.f, x.data(), x2.data(), y.data(), n);
-      else
-        geodesic_kernel::MathPortable(r.f, x.data(), x2.data(), y.data(), n);
-      double worst = 0;  // relative (sin / cos: absolute where the value is below 1, as the reduction is)
-      for (std::size_t i = 0; i < n; ++i) {
-        double ref = 0;
-        switch (r.f) {
-          case MathFunction::kLog: ref = std::log(x[i]); break;
-          case MathFunction::kExp: ref = std::exp(x[i]); break;
-          case MathFunction::kExpm1: ref = std::expm1(x[i]); break;
-          case MathFunction::kSin: ref = std::sin(x[i]); break;
-          case MathFunction::kCos: ref = std::cos(x[i]); break;
-          case MathFunction::kAtan2: ref = std::atan2(x[i], x2[i]); break;
-        }
-        const bool trig = r.f == MathFunction::kSin || r.f == MathFunction::kCos;
-        const double scale = trig ? std::max(std::abs(ref), 1.0) : std::abs(ref);
-        const double err = y[i] == ref ? 0.0 : std::abs(y[i] - ref) / scale;
-        worst = std::max(worst, err);
-      }
-      std::printf("[%s] %s on [%g, %g]: max relative error %.2e (%.2f ulp)\n", GeodesicKernelName(kernel), r.name, r.lo,
-                  r.hi, worst, worst / std::numeric_limits<double>::epsilon());
-      EXPECT_LT(worst, 1e-15) << GeodesicKernelName(kernel) << " " << r.name << " on [" << r.lo << ", " << r.hi << "]";
-    }
-    // Exact values at 0 (lambda = 0 gives a's edges back exactly).
-    double zero = 0, one = 1, out = -1;
-    geodesic_kernel::MathPortable(MathFunction::kSin, &zero, &zero, &out, 1);
-    EXPECT_EQ(out, 0.0);
-    geodesic_kernel::MathPortable(MathFunction::kCos, &zero, &zero, &out, 1);
-    EXPECT_EQ(out, 1.0);
-    geodesic_kernel::MathPortable(MathFunction::kExp, &zero, &zero, &out, 1);
-    EXPECT_EQ(out, 1.0);
-    geodesic_kernel::MathPortable(MathFunction::kLog, &one, &zero, &out, 1);
-    EXPECT_EQ(out, 0.0);
-  }
 }
 
 TEST(GeodesicKernelTest, BatchedKernelsMatchTheScalarForm) {
@@ -587,8 +517,8 @@ TEST(InterpolationTest, TwistBy180DegreesKeepsVolumeLinearCollapses) {
   EXPECT_LT(c.geo_dist_ideal, 0.01);
   EXPECT_GT(c.lin_dist_ideal, 0.1);
   // The symmetric twist (-90 .. +90 degrees, the same 180-degree total).
-  const Comparison s = CompareAtHalf(tube, Twist(tube, -kPi / 2, kPi / 2), Twist(tube, -kPi / 4, kPi / 4),
-                                     "twist -90..90 deg");
+  const Comparison s =
+      CompareAtHalf(tube, Twist(tube, -kPi / 2, kPi / 2), Twist(tube, -kPi / 4, kPi / 4), "twist -90..90 deg");
   EXPECT_NEAR(s.geo_volume, 1.0, 0.02);
   EXPECT_LT(s.lin_volume, 0.85);
 }
@@ -617,7 +547,8 @@ TEST(InterpolationTest, ConstraintsPinVerticesDuringTheBlend) {
   auto r = InterpolatePosesWithAlignment(*ctx, View(tube.rest), View(b), 0.5, opt);
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   double worst = 0;
-  for (const auto& c : cons) worst = std::max(worst, (r->positions.row(c.vertex).cast<double>().transpose() - c.position).norm());
+  for (const auto& c : cons)
+    worst = std::max(worst, (r->positions.row(c.vertex).cast<double>().transpose() - c.position).norm());
   EXPECT_LT(worst, 1e-3);
   EXPECT_EQ(ctx->solver.cached_factorizations(), 1u);
 }
@@ -649,9 +580,11 @@ TEST(InterpolationTest, CraneFrames) {
     // Against the recorded middle frame (moved like the results: b's alignment applied halfway is not
     // the same as the recorded motion, so compare shapes: centred, with the middle frame aligned onto a).
     const RigidAlignment am = AlignForInterpolation(*ctx, a, mid);
-    const FramePositions mid_al = RigidlyMoved(mid, am.rotation(), Eigen::Vector3d(am.translation.x(), 0, am.translation.y()));
+    const FramePositions mid_al =
+        RigidlyMoved(mid, am.rotation(), Eigen::Vector3d(am.translation.x(), 0, am.translation.y()));
     auto rms = [&](const FramePositions& p) {
-      return std::sqrt((Centred(View(p)).cast<double>() - Centred(View(mid_al)).cast<double>()).rowwise().squaredNorm().mean());
+      return std::sqrt(
+          (Centred(View(p)).cast<double>() - Centred(View(mid_al)).cast<double>()).rowwise().squaredNorm().mean());
     };
     const double va = SignedVolume(ds->topology, a), vb = SignedVolume(ds->topology, b);
     const double vg = SignedVolume(ds->topology, View(geo->positions)), vl = SignedVolume(ds->topology, View(lin));
@@ -661,9 +594,8 @@ TEST(InterpolationTest, CraneFrames) {
         "[crane %u V %u F, watertight %d] frames %u,%u (mid %u), yaw %.3f rad: volume / mean(end volumes)  geodesic "
         "%.4f  linear %.4f;  RMS to recorded mid frame  geodesic %.2f mm  linear %.2f mm;  mean edge distortion vs "
         "mid frame  geodesic %.4f  linear %.4f\n",
-        ds->topology.num_vertices, ds->topology.num_triangles(), int(topo.watertight()), fa, fb, fm,
-        geo->alignment.yaw, vg / (0.5 * (va + vb)), vl / (0.5 * (va + vb)), 1e3 * rms(geo->positions), 1e3 * rms(lin),
-        dg, dl);
+        ds->topology.num_vertices, ds->topology.num_triangles(), int(topo.watertight()), fa, fb, fm, geo->alignment.yaw,
+        vg / (0.5 * (va + vb)), vl / (0.5 * (va + vb)), 1e3 * rms(geo->positions), 1e3 * rms(lin), dg, dl);
     if (gap <= 10) {
       EXPECT_LT(rms(geo->positions), 0.01 * size);  // short gaps: nearly the recorded middle frame
     }

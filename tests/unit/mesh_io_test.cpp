@@ -9,8 +9,8 @@
 #include "essgraph/data/dataset_file.h"
 #include "essgraph/data/dataset_loader.h"
 #include "essgraph/util/file_util.h"
-#include "test_data.h"
 #include "status_matchers.h"
+#include "test_data.h"
 
 namespace essgraph {
 namespace {
@@ -291,8 +291,10 @@ TEST(RealData, HorseGallopAndPosesAreOneDataset) {
   ESSGRAPH_REQUIRE_PATH(root / "horse-gallop");
   const fs::path dir = ScratchDir();
   WriteText(dir / "horse.json", R"({"name": "horse", "clips": [
-      {"name": "gallop", "frames": ")" + (root / "horse-gallop").string() + R"(", "labels": ["gallop"], "cyclic": true},
-      {"name": "poses", "frames": ")" + (root / "horse-poses").string() + R"(", "fps": 1, "labels": ["pose"]}]})");
+      {"name": "gallop", "frames": ")" +
+                                    (root / "horse-gallop").string() + R"(", "labels": ["gallop"], "cyclic": true},
+      {"name": "poses", "frames": ")" +
+                                    (root / "horse-poses").string() + R"(", "fps": 1, "labels": ["pose"]}]})");
   auto ds = LoadDataset((dir / "horse.json").string());
   ASSERT_TRUE(ds.ok()) << ds.status().ToString();
   ASSERT_EQ(ds->clips.size(), 2u);
@@ -313,8 +315,8 @@ TEST(Hash, KnownValuesAndStreamingEqualsOneShot) {
   for (std::size_t i = 0; i < data.size(); ++i) data[i] = static_cast<std::uint8_t>(i * 131 + 7);
   // Golden values: every file essgraph wrote is checked with this function, so it must never change.
   const std::vector<std::pair<std::size_t, std::uint64_t>> golden = {
-      {0, 0x4be1d406981cfd3bULL},  {1, 0x3f1cd0f837fa3c76ULL},  {7, 0x4f6b661eb5150e02ULL},
-      {31, 0x7ed5cb3d2a9a6322ULL}, {32, 0x92941523480ebe4bULL}, {33, 0x7bf8210a6de9d5e5ULL},
+      {0, 0x4be1d406981cfd3bULL},   {1, 0x3f1cd0f837fa3c76ULL},   {7, 0x4f6b661eb5150e02ULL},
+      {31, 0x7ed5cb3d2a9a6322ULL},  {32, 0x92941523480ebe4bULL},  {33, 0x7bf8210a6de9d5e5ULL},
       {100, 0x46d788caeab57496ULL}, {1000, 0x8d84fc554d2918ebULL}};
   for (const auto& [len, value] : golden) EXPECT_EQ(Hash64(data.data(), len, 5), value) << len;
   for (std::size_t len : {0, 1, 7, 8, 31, 32, 33, 64, 100, 1000}) {

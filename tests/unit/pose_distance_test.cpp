@@ -40,7 +40,9 @@ Mesh SubdividedCube(int n, int scale) {
   std::vector<Eigen::Vector3f> pts;
   auto vertex = [&](std::array<int, 3> ijk) {
     auto [it, inserted] = index.try_emplace(ijk, std::uint32_t(pts.size()));
-    if (inserted) pts.emplace_back(float((2 * ijk[0] - n) * scale), float((2 * ijk[1] - n) * scale), float((2 * ijk[2] - n) * scale));
+    if (inserted)
+      pts.emplace_back(float((2 * ijk[0] - n) * scale), float((2 * ijk[1] - n) * scale),
+                       float((2 * ijk[2] - n) * scale));
     return it->second;
   };
   for (int axis = 0; axis < 3; ++axis)
@@ -176,10 +178,10 @@ TEST(PoseDistance, InvariantToExactFloorMotions) {
   for (Eigen::Index i = 0; i < b.rows(); ++i)
     for (int k = 0; k < 3; ++k) b(i, k) += float(5 * off(rng));
   Eigen::Matrix3d r1, r2, r3, r4;
-  r1 << 0.6, 0, 0.8, 0, 1, 0, -0.8, 0, 0.6;     // yaw = atan2(0.8, 0.6)
-  r2 << -0.8, 0, 0.6, 0, 1, 0, -0.6, 0, -0.8;   // yaw = atan2(0.6, -0.8), about 143 degrees
-  r3 << 0, 0, -1, 0, 1, 0, 1, 0, 0;             // -90 degrees
-  r4 << -1, 0, 0, 0, 1, 0, 0, 0, -1;            // 180 degrees
+  r1 << 0.6, 0, 0.8, 0, 1, 0, -0.8, 0, 0.6;    // yaw = atan2(0.8, 0.6)
+  r2 << -0.8, 0, 0.6, 0, 1, 0, -0.6, 0, -0.8;  // yaw = atan2(0.6, -0.8), about 143 degrees
+  r3 << 0, 0, -1, 0, 1, 0, 1, 0, 0;            // -90 degrees
+  r4 << -1, 0, 0, 0, 1, 0, 0, 0, -1;           // 180 degrees
   for (const auto& weights : {std::vector<double>{}, VertexAreaWeights(m.topology, View(m.rest))}) {
     const PoseFeatures fa = ComputePoseFeatures(m.topology, View(m.rest), weights);
     const PoseFeatures fb = ComputePoseFeatures(m.topology, View(b), weights);
@@ -268,7 +270,8 @@ TEST(PoseDistance, IsSymmetric) {
   const auto w = VertexAreaWeights(m.topology, View(m.rest));
   for (int trial = 0; trial < 10; ++trial) {
     const FramePositions a = Deform(m.rest, rng, 0.8, 0.03, true), b = Deform(m.rest, rng, -0.5, 0.03, true);
-    const PoseFeatures fa = ComputePoseFeatures(m.topology, View(a), w), fb = ComputePoseFeatures(m.topology, View(b), w);
+    const PoseFeatures fa = ComputePoseFeatures(m.topology, View(a), w),
+                       fb = ComputePoseFeatures(m.topology, View(b), w);
     EXPECT_LT(RelDiff(PoseDistance(fa, fb), PoseDistance(fb, fa)), 1e-12);
     const CompactPoseFeatures ga = ComputeBasicPoseFeatures<float>(m.topology, View(a), w);
     const CompactPoseFeatures gb = ComputeBasicPoseFeatures<float>(m.topology, View(b), w);
@@ -290,8 +293,8 @@ TEST(PoseDistance, FastMatchesReferenceOnRandomDeformations) {
         for (int trial = 0; trial < 6; ++trial) {
           const FramePositions a = Deform(m.rest, rng, 1.0 * (trial - 3), noise, trial % 2 == 0);
           const FramePositions b = Deform(m.rest, rng, 0.7 * (2 - trial), noise, trial % 3 != 0);
-          const double fast = PoseDistance(ComputePoseFeatures(m.topology, View(a), w),
-                                           ComputePoseFeatures(m.topology, View(b), w));
+          const double fast =
+              PoseDistance(ComputePoseFeatures(m.topology, View(a), w), ComputePoseFeatures(m.topology, View(b), w));
           const double ref = PoseDistanceReference(m.topology, View(a), View(b), w);
           ASSERT_TRUE(std::isfinite(fast));
           EXPECT_LT(RelDiff(fast, ref), 1e-9) << "noise " << noise << " trial " << trial;
@@ -345,8 +348,10 @@ TEST(PoseDistance, FloatFeaturesAgreeWithDouble) {
   double worst = 0;
   for (double noise : {1e-3, 1e-2, 0.05}) {
     for (int trial = 0; trial < 5; ++trial) {
-      const FramePositions a = Deform(m.rest, rng, 0.2 * trial, noise, true), b = Deform(m.rest, rng, -0.1 * trial, noise, true);
-      const double dd = PoseDistance(ComputePoseFeatures(m.topology, View(a), w), ComputePoseFeatures(m.topology, View(b), w));
+      const FramePositions a = Deform(m.rest, rng, 0.2 * trial, noise, true),
+                           b = Deform(m.rest, rng, -0.1 * trial, noise, true);
+      const double dd =
+          PoseDistance(ComputePoseFeatures(m.topology, View(a), w), ComputePoseFeatures(m.topology, View(b), w));
       const double df = PoseDistance(ComputeBasicPoseFeatures<float>(m.topology, View(a), w),
                                      ComputeBasicPoseFeatures<float>(m.topology, View(b), w));
       worst = std::max(worst, RelDiff(dd, df));
@@ -368,7 +373,8 @@ TEST(PoseDistance, AlignOnFloorTakesBOntoA) {
     EXPECT_NEAR(al.yaw, -yaw, 1e-6);
     for (Eigen::Index i = 0; i < a.rows(); ++i)
       EXPECT_LT((al.apply(b.row(i).cast<double>().transpose()) - a.row(i).cast<double>().transpose()).norm(), 1e-5);
-    const RigidAlignment fl = AlignOnFloor(ComputePoseFeatures(m.topology, View(a), w), ComputePoseFeatures(m.topology, View(b), w));
+    const RigidAlignment fl =
+        AlignOnFloor(ComputePoseFeatures(m.topology, View(a), w), ComputePoseFeatures(m.topology, View(b), w));
     EXPECT_NEAR(fl.yaw, al.yaw, 1e-12);
     EXPECT_LT((fl.translation - al.translation).norm(), 1e-12);
     const RigidAlignment inv = al.inverse();  // takes a onto b

@@ -13,8 +13,8 @@
 #include <iostream>
 #include <sstream>
 
-#include "test_data.h"
 #include "status_matchers.h"
+#include "test_data.h"
 
 namespace essgraph {
 namespace {

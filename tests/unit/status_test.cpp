@@ -1,6 +1,7 @@
 #include "essgraph/base/status.h"
 
 #include <gtest/gtest.h>
+
 #include "status_matchers.h"
 
 namespace essgraph {

@@ -6,14 +6,14 @@
 #include <atomic>
 #include <cmath>
 
-#include "essgraph/synth/constraints.h"
-#include "essgraph/synth/resolve_constraints.h"
-#include "essgraph/data/dataset_loader.h"
 #include "essgraph/data/dataset_file.h"
+#include "essgraph/data/dataset_loader.h"
 #include "essgraph/graph/graph_file.h"
 #include "essgraph/graph/graph_load.h"
-#include "test_data.h"
+#include "essgraph/synth/constraints.h"
+#include "essgraph/synth/resolve_constraints.h"
 #include "status_matchers.h"
+#include "test_data.h"
 
 namespace essgraph {
 namespace {
@@ -33,7 +33,8 @@ TEST(Constraints, ParsesTheDocumentedPathAndPoseJson) {
   double d = 0;
   EXPECT_NEAR(p->project(Eigen::Vector2d(1, 2), &d), 2.0, 1e-12);
   EXPECT_NEAR(d, 1.0, 1e-12);
-  auto q = ParsePosesJson(R"({"poses": [{"frame": 120, "time_s": 2.0}, {"frame": 7, "time_s": 5}], "tolerance_s": 0.1})");
+  auto q =
+      ParsePosesJson(R"({"poses": [{"frame": 120, "time_s": 2.0}, {"frame": 7, "time_s": 5}], "tolerance_s": 0.1})");
   ASSERT_TRUE(q.ok()) << q.status().ToString();
   EXPECT_EQ(q->poses.size(), 2u);
   EXPECT_EQ(q->poses[0].frame, 120);
@@ -45,13 +46,15 @@ TEST(Constraints, BadConstraintsNameTheField) {
     std::string json;
     const char* expect;
   };
-  for (const Case& c : std::vector<Case>{{"{", "not valid JSON"},
-                                         {R"({"points": [[0,0,0]]})", "at least 2 points"},
-                                         {R"({"points": [[0,0,0],[0,"a",1]]})", "points[1]"},
-                                         {R"({"points": [[0,0,0],[0,0]]})", "points[1] must be [x, y, z]"},
-                                         {R"({"points": [[0,0,0],[0,5,0]]})", "no horizontal extent"},
-                                         {R"({"points": [[0,0,0],[0,0,1]], "behaviours": [{"label": "walk", "from_m": 2, "to_m": 1}]})", "behaviours[0]"},
-                                         {R"({"points": [[0,0,0],[0,0,1]], "speed_mps": -1})", "speed_mps"}}) {
+  for (const Case& c :
+       std::vector<Case>{{"{", "not valid JSON"},
+                         {R"({"points": [[0,0,0]]})", "at least 2 points"},
+                         {R"({"points": [[0,0,0],[0,"a",1]]})", "points[1]"},
+                         {R"({"points": [[0,0,0],[0,0]]})", "points[1] must be [x, y, z]"},
+                         {R"({"points": [[0,0,0],[0,5,0]]})", "no horizontal extent"},
+                         {R"({"points": [[0,0,0],[0,0,1]], "behaviours": [{"label": "walk", "from_m": 2, "to_m": 1}]})",
+                          "behaviours[0]"},
+                         {R"({"points": [[0,0,0],[0,0,1]], "speed_mps": -1})", "speed_mps"}}) {
     auto r = ParsePathJson(c.json);
     ASSERT_FALSE(r.ok()) << c.json;
     EXPECT_THAT(r.status(), StatusIs(StatusCode::kInvalidArgument));
@@ -64,11 +67,12 @@ TEST(Constraints, BadConstraintsNameTheField) {
   auto r = ParsePathJson(big);
   ASSERT_FALSE(r.ok());
   EXPECT_TRUE(Has(r.status(), "at most")) << r.status().ToString();
-  for (const Case& c : std::vector<Case>{{R"({"poses": []})", "empty"},
-                                         {R"({"poses": [{"time_s": 1}]})", "exactly one of"},
-                                         {R"({"poses": [{"frame": 1, "time_s": 2}, {"frame": 2, "time_s": 1}]})", "later"},
-                                         {R"({"poses": [{"frame": -3, "time_s": 2}]})", "non-negative"},
-                                         {R"({"poses": [{"frame": 1, "time_s": 2}], "tolerance_s": "x"})", "tolerance_s"}}) {
+  for (const Case& c :
+       std::vector<Case>{{R"({"poses": []})", "empty"},
+                         {R"({"poses": [{"time_s": 1}]})", "exactly one of"},
+                         {R"({"poses": [{"frame": 1, "time_s": 2}, {"frame": 2, "time_s": 1}]})", "later"},
+                         {R"({"poses": [{"frame": -3, "time_s": 2}]})", "non-negative"},
+                         {R"({"poses": [{"frame": 1, "time_s": 2}], "tolerance_s": "x"})", "tolerance_s"}}) {
     auto q = ParsePosesJson(c.json);
     ASSERT_FALSE(q.ok()) << c.json;
     EXPECT_TRUE(Has(q.status(), c.expect)) << q.status().ToString();
@@ -129,7 +133,8 @@ struct BuiltinFixture {
 
 TEST(Synthesis, FollowsAStraightWalkClosely) {
   const auto& f = BuiltinFixture::Get();
-  auto path = ParsePathJson(R"({"points": [[0,0,0],[0,0,6]], "behaviours": [{"label": "walk", "from_m": 0, "to_m": 6}]})");
+  auto path =
+      ParsePathJson(R"({"points": [[0,0,0],[0,0,6]], "behaviours": [{"label": "walk", "from_m": 0, "to_m": 6}]})");
   ASSERT_TRUE(path.ok());
   auto plan = PlanPath(f.ds, f.g, f.idx, *path);
   ASSERT_TRUE(plan.ok()) << plan.status().ToString();
@@ -345,12 +350,11 @@ TEST(Synthesis, PosesAreReachedAtTheirTimes) {
 }  // namespace
 }  // namespace essgraph
 
+#include <fstream>
 #include <nlohmann/json.hpp>
 
-#include <fstream>
-
-#include "essgraph/util/file_util.h"
 #include "essgraph/synth/motion_stream.h"
+#include "essgraph/util/file_util.h"
 
 namespace essgraph {
 namespace {
@@ -408,9 +412,10 @@ TEST(MotionStreamTest, RootIsContinuousAcrossJunctionsAndFramesAreWellFormed) {
   auto ctx = InterpolationContext::Create(f.ds.topology, f.ds.clips[0].frame(0));
   ASSERT_TRUE(ctx.ok());
   std::vector<Plan> plans;
-  for (const char* text : {R"({"points": [[0,0,0],[0,0,4],[2.5,0,8],[2.5,0,12]],
+  for (const char* text :
+       {R"({"points": [[0,0,0],[0,0,4],[2.5,0,8],[2.5,0,12]],
                                "behaviours": [{"label": "walk", "from_m": 0, "to_m": 4}, {"label": "run", "from_m": 4, "to_m": 13}]})",
-                           R"({"points": [[0,0,0],[0,0,3],[2,0,5],[2,0,8],[0,0,10],[0,0,13]], "behaviours": [{"label": "walk"}]})"}) {
+        R"({"points": [[0,0,0],[0,0,3],[2,0,5],[2,0,8],[0,0,10],[0,0,13]], "behaviours": [{"label": "walk"}]})"}) {
     auto path = ParsePathJson(text);
     ASSERT_TRUE(path.ok());
     auto plan = PlanPath(f.ds, f.g, f.idx, *path);
@@ -441,7 +446,8 @@ TEST(MotionStreamTest, RootIsContinuousAcrossJunctionsAndFramesAreWellFormed) {
       previous = {c.x(), c.z()};
     }
     EXPECT_GT(transitions, 0u);
-    EXPECT_LT(worst, 1.25 * f.idx.max_speed) << "largest root step " << worst << " m, fastest original " << f.idx.max_speed;
+    EXPECT_LT(worst, 1.25 * f.idx.max_speed)
+        << "largest root step " << worst << " m, fastest original " << f.idx.max_speed;
   }
 }
 
@@ -497,8 +503,8 @@ TEST(SynthCli, WritesFramesReportAndPicture) {
   std::ofstream(dir / "path.json") << R"({"points": [[0, 0, 0], [0, 0, 4], [2, 0, 7]],
       "behaviours": [{"label": "walk", "from_m": 0, "to_m": 4}, {"label": "run", "from_m": 4, "to_m": 8}]})";
   const std::string cmd = testing::CliBinary().string() + " synth " + (dir / "g.esg").string() +
-                          " --dataset builtin --path " + (dir / "path.json").string() + " --out " + (dir / "out").string() +
-                          " --format ply > " + (dir / "log.txt").string() + " 2>&1";
+                          " --dataset builtin --path " + (dir / "path.json").string() + " --out " +
+                          (dir / "out").string() + " --format ply > " + (dir / "log.txt").string() + " 2>&1";
   ASSERT_EQ(std::system(cmd.c_str()), 0) << *ReadFileText(dir / "log.txt");
   auto report = nlohmann::json::parse(*ReadFileText(dir / "out/report.json"));
   for (const char* key : {"frames", "cost", "path_error_mean_m", "path_error_max_m", "path_remaining_m", "optimal",
@@ -520,8 +526,8 @@ TEST(SynthCli, WritesFramesReportAndPicture) {
   EXPECT_TRUE(std::filesystem::exists(dir / "out" / name));
   // A missing path file and a malformed one fail with exit code 1 and a message naming the problem.
   const std::string bad = testing::CliBinary().string() + " synth " + (dir / "g.esg").string() +
-                          " --dataset builtin --path " + (dir / "nope.json").string() + " --out " + (dir / "out2").string() +
-                          " > " + (dir / "log2.txt").string() + " 2>&1";
+                          " --dataset builtin --path " + (dir / "nope.json").string() + " --out " +
+                          (dir / "out2").string() + " > " + (dir / "log2.txt").string() + " 2>&1";
   EXPECT_EQ(WEXITSTATUS(std::system(bad.c_str())), 1);
   EXPECT_NE(ReadFileText(dir / "log2.txt")->find("nope.json"), std::string::npos);
 }

@@ -37,9 +37,9 @@ inline std::filesystem::path ScratchDir() {
 }  // namespace essgraph::testing
 
 /// Skips the test (with the reason) when a data path does not exist.
-#define ESSGRAPH_REQUIRE_PATH(p)                                                      \
-  do {                                                                                \
-    if ((p).empty() || !std::filesystem::exists(p))                                   \
-      GTEST_SKIP() << "test data not found: " << (p).string()                         \
-                   << " (set ESSGRAPH_SHARED_DATA to the shared data folder)";        \
+#define ESSGRAPH_REQUIRE_PATH(p)                                               \
+  do {                                                                         \
+    if ((p).empty() || !std::filesystem::exists(p))                            \
+      GTEST_SKIP() << "test data not found: " << (p).string()                  \
+                   << " (set ESSGRAPH_SHARED_DATA to the shared data folder)"; \
   } while (0)

@@ -21,7 +21,8 @@ inline BuiltGraph TinyGraph() {
   SquareMatrix d(12, 0);
   for (std::uint32_t a = 0; a < 12; ++a)
     for (std::uint32_t b = 0; b < 12; ++b)
-      d(a, b) = (a / 6 == b / 6) ? 0.5f * std::abs(int(a % 6) - int(b % 6)) : 0.2f + 0.1f * std::abs(int(a % 6) - int(b % 6));
+      d(a, b) =
+          (a / 6 == b / 6) ? 0.5f * std::abs(int(a % 6) - int(b % 6)) : 0.2f + 0.1f * std::abs(int(a % 6) - int(b % 6));
   TransitionOptions o;
   o.l_min = 2;
   o.l_max = 3;
@@ -42,7 +43,8 @@ inline BuiltGraph TinyGraph() {
       det.l_dst = t->l_dst[edge.u * 12 + edge.v];
       det.warp_begin = static_cast<std::uint32_t>(g.warp.size());
       for (const WarpStep& s : TransitionWarp(d, *t, edge.u, edge.v))
-        g.warp.push_back({static_cast<std::uint8_t>(s.src - edge.u), static_cast<std::uint8_t>(s.dst - (edge.v + 1 - det.l_dst))});
+        g.warp.push_back(
+            {static_cast<std::uint8_t>(s.src - edge.u), static_cast<std::uint8_t>(s.dst - (edge.v + 1 - det.l_dst))});
       det.warp_len = static_cast<std::uint32_t>(g.warp.size()) - det.warp_begin;
     }
     g.details.push_back(det);

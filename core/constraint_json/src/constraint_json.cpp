@@ -1,8 +1,7 @@
 #include "essgraph/constraint_json/constraint_json.h"
 
-#include <nlohmann/json.hpp>
-
 #include <cmath>
+#include <nlohmann/json.hpp>
 
 namespace essgraph::constraint_json {
 namespace {

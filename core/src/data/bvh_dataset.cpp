@@ -30,7 +30,8 @@ StatusOr<BvhData> LoadClipMotion(const ManifestClip& mc, const std::string& unit
       return InvalidArgumentError(mc.source.string() + ": frame range " + std::to_string(mc.first_frame) + ".." +
                                   std::to_string(last) + " outside 0.." + std::to_string(frames - 1));
     const std::size_t j = bvh.motion.num_joints;
-    std::vector<LocalPose> sliced(bvh.motion.local.begin() + mc.first_frame * j, bvh.motion.local.begin() + (last + 1) * j);
+    std::vector<LocalPose> sliced(bvh.motion.local.begin() + mc.first_frame * j,
+                                  bvh.motion.local.begin() + (last + 1) * j);
     bvh.motion.local = std::move(sliced);
     bvh.motion.num_frames = static_cast<std::uint32_t>(last - mc.first_frame + 1);
   }
@@ -77,13 +78,15 @@ Skeleton PosedSkeleton(const Skeleton& s, const std::vector<Eigen::Isometry3d>& 
 }
 
 Status SameHierarchy(const Skeleton& a, const Skeleton& b, const std::string& where) {
-  if (a.size() != b.size()) return InvalidArgumentError(where + ": skeleton has " + std::to_string(b.size()) +
-                                                        " joints, the dataset's first clip has " + std::to_string(a.size()) +
-                                                        " (one skeleton per dataset)");
+  if (a.size() != b.size())
+    return InvalidArgumentError(where + ": skeleton has " + std::to_string(b.size()) +
+                                " joints, the dataset's first clip has " + std::to_string(a.size()) +
+                                " (one skeleton per dataset)");
   for (std::uint32_t j = 0; j < a.size(); ++j)
     if (a.joints[j].name != b.joints[j].name || a.joints[j].parent != b.joints[j].parent)
       return InvalidArgumentError(where + ": joint " + std::to_string(j) + " is '" + b.joints[j].name +
-                                  "', the dataset's first clip has '" + a.joints[j].name + "' (one skeleton per dataset)");
+                                  "', the dataset's first clip has '" + a.joints[j].name +
+                                  "' (one skeleton per dataset)");
   return Status::Ok();
 }
 
@@ -100,7 +103,8 @@ StatusOr<Dataset> LoadBvhManifest(const ManifestSpec& spec) {
   ds.name = spec.name;
   ds.source = spec.path.string();
   ds.source_units = spec.units.empty() ? "auto" : spec.units;
-  if (!spec.up.empty() && spec.up != "y") return InvalidArgumentError(spec.path.string() + ": BVH is Y up; 'up' must be y");
+  if (!spec.up.empty() && spec.up != "y")
+    return InvalidArgumentError(spec.path.string() + ": BVH is Y up; 'up' must be y");
   if (!spec.makehuman.empty()) {
     ESSGRAPH_ASSIGN_OR_RETURN(const TemplateRig rig, LoadMakeHumanTemplate(spec.makehuman));
     ds.topology = rig.mesh.topology;
@@ -148,7 +152,8 @@ StatusOr<Dataset> LoadBvhManifest(const ManifestSpec& spec) {
     clip.num_frames = bvh.motion.num_frames;
     std::vector<Eigen::Isometry3d> skinning(reference.size());
     for (std::uint32_t f = 0; f < bvh.motion.num_frames; ++f) {
-      const auto g = ForwardKinematics(bvh.skeleton, std::span(bvh.motion.local).subspan(std::size_t(f) * reference.size(), reference.size()));
+      const auto g = ForwardKinematics(
+          bvh.skeleton, std::span(bvh.motion.local).subspan(std::size_t(f) * reference.size(), reference.size()));
       for (std::uint32_t b = 0; b < reference.size(); ++b) skinning[b] = g[b] * reference_globals[b].inverse();
       LinearBlendSkin(body, skinning, clip.frame(f));
     }

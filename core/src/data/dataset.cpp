@@ -1,11 +1,11 @@
 #include "essgraph/data/dataset.h"
 
-#include "essgraph/util/file_util.h"
-
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <limits>
+
+#include "essgraph/util/file_util.h"
 
 namespace essgraph {
 
@@ -215,8 +215,8 @@ TopologyReport AnalyseTopology(const Topology& topo) {
 }
 
 std::uint64_t DatasetContentHash(const Dataset& ds) {
-  std::uint64_t h = Hash64(ds.topology.triangles.data(), ds.topology.triangles.size() * sizeof(Triangle),
-                           ds.topology.num_vertices);
+  std::uint64_t h =
+      Hash64(ds.topology.triangles.data(), ds.topology.triangles.size() * sizeof(Triangle), ds.topology.num_vertices);
   for (const Clip& c : ds.clips) {
     struct {
       std::uint32_t frames;

@@ -1,17 +1,16 @@
 #include "essgraph/data/dataset_file.h"
 
-#include <nlohmann/json.hpp>
-
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
 #include <cstring>
+#include <nlohmann/json.hpp>
 #include <optional>
 
-#include "util/chunk_file.h"
 #include "essgraph/util/file_util.h"
+#include "util/chunk_file.h"
 
 namespace essgraph {
 namespace {
@@ -31,9 +30,13 @@ T Get(const std::uint8_t* p) {
 nlohmann::json MetaJson(const Dataset& ds) {
   nlohmann::json clips = nlohmann::json::array();
   for (const Clip& c : ds.clips)
-    clips.push_back({{"name", c.name}, {"fps", c.fps}, {"labels", c.labels}, {"cyclic", c.cyclic}, {"frames", c.num_frames}});
-  return {{"name", ds.name}, {"source", ds.source}, {"source_units", ds.source_units},
-          {"source_up", ds.source_up}, {"clips", clips}};
+    clips.push_back(
+        {{"name", c.name}, {"fps", c.fps}, {"labels", c.labels}, {"cyclic", c.cyclic}, {"frames", c.num_frames}});
+  return {{"name", ds.name},
+          {"source", ds.source},
+          {"source_units", ds.source_units},
+          {"source_up", ds.source_up},
+          {"clips", clips}};
 }
 
 /// One clip of the META chunk (MetaJson's "clips" entries), without its positions.
@@ -228,7 +231,8 @@ std::optional<StatusOr<Dataset>> ReadInPlace(const std::filesystem::path& path) 
     return StatusOr<Dataset>(DataLossError(name + ": corrupt payload (checksum mismatch)"));
   for (const Triangle& t : ds.topology.triangles)
     for (std::uint32_t v : t)
-      if (v >= ds.topology.num_vertices) return StatusOr<Dataset>(DataLossError(name + ": triangle index out of range"));
+      if (v >= ds.topology.num_vertices)
+        return StatusOr<Dataset>(DataLossError(name + ": triangle index out of range"));
   return StatusOr<Dataset>(std::move(ds));
 }
 

@@ -2,10 +2,10 @@
 
 #include <nlohmann/json.hpp>
 
-#include "essgraph/data/dataset_file.h"
-#include "essgraph/util/file_util.h"
-#include "essgraph/data/mesh_io.h"
 #include "data/dataset_loader_internal.h"
+#include "essgraph/data/dataset_file.h"
+#include "essgraph/data/mesh_io.h"
+#include "essgraph/util/file_util.h"
 
 namespace essgraph {
 namespace {
@@ -111,8 +111,10 @@ StatusOr<Dataset> LoadManifest(const fs::path& manifest, const LoadOptions& opt)
     if (!(c.fps > 0)) return InvalidArgumentError(cw + ": 'fps' must be positive");
     spec.clips.push_back(std::move(c));
   }
-  const bool any_bvh = std::any_of(spec.clips.begin(), spec.clips.end(), [](const ManifestClip& c) { return c.is_bvh; });
-  const bool any_mesh = std::any_of(spec.clips.begin(), spec.clips.end(), [](const ManifestClip& c) { return !c.is_bvh; });
+  const bool any_bvh =
+      std::any_of(spec.clips.begin(), spec.clips.end(), [](const ManifestClip& c) { return c.is_bvh; });
+  const bool any_mesh =
+      std::any_of(spec.clips.begin(), spec.clips.end(), [](const ManifestClip& c) { return !c.is_bvh; });
   if (any_bvh && any_mesh)
     return InvalidArgumentError(where + ": mixes mesh-frame clips and BVH clips (one topology per dataset)");
   StatusOr<Dataset> ds = any_bvh ? LoadBvhManifest(spec) : LoadMeshManifest(spec);
@@ -154,7 +156,8 @@ StatusOr<Dataset> LoadDataset(const std::string& spec, const LoadOptions& opt) {
   if (fs::is_directory(path, ec)) return LoadFolder(path, opt);
   const std::string ext = Lower(path.extension().string());
   if (!fs::exists(path, ec) && path.filename().string().find_first_of("*?") == std::string::npos)
-    return NotFoundError("no such dataset: '" + spec + "' (expected builtin, a manifest .json, a .esd file, a .bvh file or a folder of frames)");
+    return NotFoundError("no such dataset: '" + spec +
+                         "' (expected builtin, a manifest .json, a .esd file, a .bvh file or a folder of frames)");
   if (ext == ".json") return LoadManifest(path, opt);
   if (ext == ".esd") return ReadDatasetFile(path);
   if (ext == ".bvh") {

@@ -1,14 +1,14 @@
 #include "essgraph/data/mesh_io.h"
 
+#include <fnmatch.h>
+
 #include <OpenMesh/Core/IO/MeshIO.hh>  // must precede the kernel headers
 #include <OpenMesh/Core/Mesh/PolyMesh_ArrayKernelT.hh>
 #include <OpenMesh/Core/System/omstream.hh>
-
 #include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstring>
-#include <fnmatch.h>
 #include <mutex>
 #include <sstream>
 
@@ -99,8 +99,9 @@ StatusOr<MeshFile> ReadObj(const fs::path& path) {
       // negative ones against the total count, which is what files with trailing faces mean.
       const long long v = idx[k] > 0 ? idx[k] - 1 : static_cast<long long>(nv) + idx[k];
       if (idx[k] == 0 || v < 0 || v >= static_cast<long long>(nv))
-        return ObjError(path, fline, "face index " + std::to_string(idx[k]) + " out of range (file has " +
-                                         std::to_string(nv) + " vertices)");
+        return ObjError(
+            path, fline,
+            "face index " + std::to_string(idx[k]) + " out of range (file has " + std::to_string(nv) + " vertices)");
       face[k] = static_cast<std::uint32_t>(v);
     }
     mesh.faces.push_back(std::move(face));
@@ -124,8 +125,7 @@ StatusOr<MeshFile> ReadOff(const fs::path& path) {
     }
     return false;
   };
-  if (!next_line(header) || header.rfind("OFF", 0) != 0)
-    return ObjError(path, line, "expected an 'OFF' header");
+  if (!next_line(header) || header.rfind("OFF", 0) != 0) return ObjError(path, line, "expected an 'OFF' header");
   std::string rest = header.substr(3);
   if (rest.find_first_not_of(" \t\r") == std::string::npos && !next_line(rest))
     return ObjError(path, line, "missing vertex/face counts");
@@ -156,8 +156,9 @@ StatusOr<MeshFile> ReadOff(const fs::path& path) {
       long long v;
       if (!lp.integer(v)) return ObjError(path, line, "expected " + std::to_string(n) + " face indices");
       if (v < 0 || v >= nv)
-        return ObjError(path, line, "face index " + std::to_string(v) + " out of range (file has " +
-                                        std::to_string(nv) + " vertices)");
+        return ObjError(
+            path, line,
+            "face index " + std::to_string(v) + " out of range (file has " + std::to_string(nv) + " vertices)");
       face[k] = static_cast<std::uint32_t>(v);
     }
     mesh.faces.push_back(std::move(face));
@@ -181,8 +182,9 @@ StatusOr<MeshFile> ReadWithOpenMesh(const fs::path& path) {
   omerr().flush();
   omerr().disconnect(errors);
   omerr().connect(std::cerr);
-  if (!ok) return InvalidArgumentError(path.string() + ": OpenMesh could not read the file" +
-                                       (errors.str().empty() ? "" : ": " + errors.str()));
+  if (!ok)
+    return InvalidArgumentError(path.string() + ": OpenMesh could not read the file" +
+                                (errors.str().empty() ? "" : ": " + errors.str()));
   if (!errors.str().empty()) return InvalidArgumentError(path.string() + ": " + errors.str());
   if (m.n_vertices() == 0) return InvalidArgumentError(path.string() + ": no vertices");
   MeshFile mesh;
@@ -191,7 +193,8 @@ StatusOr<MeshFile> ReadWithOpenMesh(const fs::path& path) {
     const auto p = m.point(v);
     for (int k = 0; k < 3; ++k) {
       if (!std::isfinite(p[k]))
-        return InvalidArgumentError(path.string() + ": vertex " + std::to_string(v.idx()) + " has a non-finite coordinate");
+        return InvalidArgumentError(path.string() + ": vertex " + std::to_string(v.idx()) +
+                                    " has a non-finite coordinate");
       mesh.positions(v.idx(), k) = p[k];
     }
   }
@@ -361,10 +364,10 @@ StatusOr<std::vector<fs::path>> ListFrameFiles(const fs::path& folder_or_glob) {
     files.push_back(e.path());
   }
   if (ec) return InvalidArgumentError("cannot list " + dir.string() + ": " + ec.message());
-  if (files.empty())
-    return InvalidArgumentError("no frame files (.obj, .ply, .off) in " + folder_or_glob.string());
-  std::sort(files.begin(), files.end(),
-            [](const fs::path& a, const fs::path& b) { return NaturalLess(a.filename().string(), b.filename().string()); });
+  if (files.empty()) return InvalidArgumentError("no frame files (.obj, .ply, .off) in " + folder_or_glob.string());
+  std::sort(files.begin(), files.end(), [](const fs::path& a, const fs::path& b) {
+    return NaturalLess(a.filename().string(), b.filename().string());
+  });
   return files;
 }
 
@@ -388,7 +391,8 @@ StatusOr<Clip> LoadFrameFiles(const std::vector<fs::path>& files, const FrameFol
     } else {
       if (nv != ref.topology.num_vertices)
         return InvalidArgumentError(file.string() + ": " + std::to_string(nv) + " vertices, but " + ref.file.string() +
-                                    " has " + std::to_string(ref.topology.num_vertices) + " (one topology per dataset)");
+                                    " has " + std::to_string(ref.topology.num_vertices) +
+                                    " (one topology per dataset)");
       const std::size_t n = std::min(mesh.faces.size(), ref.faces.size());
       for (std::size_t f = 0; f < n; ++f)
         if (mesh.faces[f] != ref.faces[f])

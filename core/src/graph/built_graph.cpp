@@ -33,11 +33,12 @@ Status CheckGraphMatches(const BuiltGraph& g, std::uint64_t dataset_hash, const 
     return FailedPreconditionError("stale graph: built for dataset content " + HexU64(g.dataset_hash) +
                                    ", this dataset is " + HexU64(dataset_hash));
   if (g.clip_frames != clip_frames) return FailedPreconditionError("stale graph: the clips' frame counts differ");
-  if (g.params.l_min != params.l_min || g.params.l_max != params.l_max || g.params.alpha_relative != params.alpha_relative)
-    return FailedPreconditionError("graph was built with l_min " + std::to_string(g.params.l_min) + ", l_max " +
-                                   std::to_string(g.params.l_max) + ", alpha " + std::to_string(g.params.alpha_relative) +
-                                   "; asked for " + std::to_string(params.l_min) + ", " + std::to_string(params.l_max) +
-                                   ", " + std::to_string(params.alpha_relative));
+  if (g.params.l_min != params.l_min || g.params.l_max != params.l_max ||
+      g.params.alpha_relative != params.alpha_relative)
+    return FailedPreconditionError(
+        "graph was built with l_min " + std::to_string(g.params.l_min) + ", l_max " + std::to_string(g.params.l_max) +
+        ", alpha " + std::to_string(g.params.alpha_relative) + "; asked for " + std::to_string(params.l_min) + ", " +
+        std::to_string(params.l_max) + ", " + std::to_string(params.alpha_relative));
   return Status::Ok();
 }
 

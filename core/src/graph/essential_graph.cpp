@@ -1,7 +1,5 @@
 #include "essgraph/graph/essential_graph.h"
 
-#include "util/parallel.h"
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -9,13 +7,18 @@
 #include <queue>
 #include <thread>
 
+#include "util/parallel.h"
+
 namespace essgraph {
 
 const char* ApspMethodName(ApspMethod m) {
   switch (m) {
-    case ApspMethod::kAuto: return "auto";
-    case ApspMethod::kHiddenPaths: return "hidden_paths";
-    case ApspMethod::kDense: return "dense";
+    case ApspMethod::kAuto:
+      return "auto";
+    case ApspMethod::kHiddenPaths:
+      return "hidden_paths";
+    case ApspMethod::kDense:
+      return "dense";
   }
   return "?";
 }
@@ -73,7 +76,8 @@ StatusOr<bool> HiddenPaths(const SquareMatrix& cost, std::uint64_t switch_edges,
     const float* row = cost.row(s);
     for (std::uint32_t t = 0; t < n; ++t)
       if (t != s && row[t] < kInfCost) o.push_back(t);
-    std::sort(o.begin(), o.end(), [&](std::uint32_t a, std::uint32_t b) { return row[a] != row[b] ? row[a] < row[b] : a < b; });
+    std::sort(o.begin(), o.end(),
+              [&](std::uint32_t a, std::uint32_t b) { return row[a] != row[b] ? row[a] < row[b] : a < b; });
     g.dist(s, s) = 0;
     settled[std::size_t(s) * n + s] = 1;
   }
@@ -179,7 +183,8 @@ Status Dense(const SquareMatrix& cost, const EssentialGraphOptions& opt, Essenti
     const auto now = Clock::now();
     if (opt.progress && (now - last > std::chrono::milliseconds(500) || k + 1 == n)) {
       last = now;
-      opt.progress(std::uint64_t(k + 1) * n * n, std::uint64_t(n) * n * n, std::chrono::duration<double>(now - t0).count());
+      opt.progress(std::uint64_t(k + 1) * n * n, std::uint64_t(n) * n * n,
+                   std::chrono::duration<double>(now - t0).count());
     }
   }
   g.edges.clear();
@@ -227,8 +232,9 @@ StatusOr<EssentialGraph> BuildEssentialGraph(const SquareMatrix& cost, const Ess
     return InvalidArgumentError("cost matrix is empty or not square");
   for (std::size_t k = 0; k < cost.v.size(); ++k)
     if (k / cost.n != k % cost.n && !(cost.v[k] > 0))
-      return InvalidArgumentError("cost matrix entry (" + std::to_string(k / cost.n) + ", " + std::to_string(k % cost.n) +
-                                  ") is " + std::to_string(cost.v[k]) + "; edge costs must be > 0 (or +inf)");
+      return InvalidArgumentError("cost matrix entry (" + std::to_string(k / cost.n) + ", " +
+                                  std::to_string(k % cost.n) + ") is " + std::to_string(cost.v[k]) +
+                                  "; edge costs must be > 0 (or +inf)");
   const auto t0 = Clock::now();
   EssentialGraph g;
   g.n = cost.n;
@@ -241,9 +247,10 @@ StatusOr<EssentialGraph> BuildEssentialGraph(const SquareMatrix& cost, const Ess
     if (g.estimated_fraction > opt.dense_switch_fraction) method = ApspMethod::kDense;
   }
   if (method != ApspMethod::kDense) {
-    const std::uint64_t limit = opt.method == ApspMethod::kAuto
-                                    ? static_cast<std::uint64_t>(2.5 * opt.dense_switch_fraction * double(cost.n) * cost.n)
-                                    : std::uint64_t(-1);
+    const std::uint64_t limit =
+        opt.method == ApspMethod::kAuto
+            ? static_cast<std::uint64_t>(2.5 * opt.dense_switch_fraction * double(cost.n) * cost.n)
+            : std::uint64_t(-1);
     ESSGRAPH_ASSIGN_OR_RETURN(done, HiddenPaths(cost, limit, opt, g));
     if (done) g.method_used = ApspMethod::kHiddenPaths;
   }

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <chrono>
 
-
 namespace essgraph {
 namespace {
 
@@ -103,13 +102,16 @@ namespace essgraph {
 
 StatusOr<SquareMatrix> ComputeFullDistances(const Dataset& ds, const GraphBuildOptions& opt) {
   ESSGRAPH_RETURN_IF_ERROR(ValidateDataset(ds));
-  if (ds.num_frames() < 2) return InvalidArgumentError("a graph needs at least 2 frames, dataset '" + ds.name + "' has " +
-                                                      std::to_string(ds.num_frames()));
+  if (ds.num_frames() < 2)
+    return InvalidArgumentError("a graph needs at least 2 frames, dataset '" + ds.name + "' has " +
+                                std::to_string(ds.num_frames()));
   DistanceMatrixOptions dopt;
   dopt.threads = opt.threads > 0 ? static_cast<unsigned>(opt.threads) : 0;
   dopt.cancel = opt.cancel;
   if (opt.progress)
-    dopt.progress = [&opt](std::uint64_t done, std::uint64_t total, double el) { opt.progress("distances", done, total, el); };
+    dopt.progress = [&opt](std::uint64_t done, std::uint64_t total, double el) {
+      opt.progress("distances", done, total, el);
+    };
   ESSGRAPH_ASSIGN_OR_RETURN(const DistanceMatrix packed, ComputeDistanceMatrix(ds, dopt));
   // Transition DTW reads rows of d many times: expand to a full square matrix (4 N^2 bytes).
   const std::uint32_t n = packed.size();

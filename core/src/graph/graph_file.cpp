@@ -1,11 +1,10 @@
 #include "essgraph/graph/graph_file.h"
 
+#include <cstring>
 #include <nlohmann/json.hpp>
 
-#include <cstring>
-
-#include "util/chunk_file.h"
 #include "essgraph/util/file_util.h"
+#include "util/chunk_file.h"
 
 namespace essgraph {
 namespace {
@@ -49,26 +48,27 @@ GraphStats StatsFromJson(const json& j) {
 }  // namespace
 
 std::vector<std::uint8_t> EncodeGraph(const BuiltGraph& g) {
-  const json meta = {{"dataset", g.dataset_name},
-                     {"dataset_source", g.dataset_source},
-                     {"dataset_hash", HexU64(g.dataset_hash)},
-                     {"params",
-                      {{"l_min", g.params.l_min},
-                       {"l_max", g.params.l_max},
-                       {"alpha", g.params.alpha},
-                       {"alpha_relative", g.params.alpha_relative},
-                       {"distance_scale", g.params.distance_scale}}},
-                     {"clip_frames", g.clip_frames},
-                     {"nodes", g.graph.n},
-                     {"method", ApspMethodName(g.graph.method_used)},
-                     {"timings_s",
-                      {{"distances", g.distance_seconds},
-                       {"transitions", g.transition_seconds},
-                       {"essential_graph", g.graph.build_seconds},
-                       {"baseline", g.baseline_seconds}}},
-                     {"stats", StatsJson(g.stats)},
-                     {"baseline", StatsJson(g.baseline)},
-                     {"baseline_comparison", {{"common_pairs", g.baseline_common_pairs}, {"cost_ratio", g.baseline_cost_ratio}}}};
+  const json meta = {
+      {"dataset", g.dataset_name},
+      {"dataset_source", g.dataset_source},
+      {"dataset_hash", HexU64(g.dataset_hash)},
+      {"params",
+       {{"l_min", g.params.l_min},
+        {"l_max", g.params.l_max},
+        {"alpha", g.params.alpha},
+        {"alpha_relative", g.params.alpha_relative},
+        {"distance_scale", g.params.distance_scale}}},
+      {"clip_frames", g.clip_frames},
+      {"nodes", g.graph.n},
+      {"method", ApspMethodName(g.graph.method_used)},
+      {"timings_s",
+       {{"distances", g.distance_seconds},
+        {"transitions", g.transition_seconds},
+        {"essential_graph", g.graph.build_seconds},
+        {"baseline", g.baseline_seconds}}},
+      {"stats", StatsJson(g.stats)},
+      {"baseline", StatsJson(g.baseline)},
+      {"baseline_comparison", {{"common_pairs", g.baseline_common_pairs}, {"cost_ratio", g.baseline_cost_ratio}}}};
   ChunkWriter w;
   w.add(kMeta, meta.dump());
   std::vector<EdgeRecord> recs(g.graph.edges.size());
@@ -151,7 +151,9 @@ StatusOr<BuiltGraph> DecodeGraph(std::span<const std::uint8_t> bytes, const std:
   return g;
 }
 
-Status WriteGraphFile(const BuiltGraph& g, const std::filesystem::path& path) { return AtomicWriteFile(path, EncodeGraph(g)); }
+Status WriteGraphFile(const BuiltGraph& g, const std::filesystem::path& path) {
+  return AtomicWriteFile(path, EncodeGraph(g));
+}
 
 StatusOr<BuiltGraph> ReadGraphFile(const std::filesystem::path& path) {
   ESSGRAPH_ASSIGN_OR_RETURN(const std::vector<std::uint8_t> bytes, ReadFileBytes(path));

@@ -26,7 +26,7 @@ StatusOr<LoadedGraph> LoadOrBuildGraph(const Dataset& ds, const std::filesystem:
       return out;
     }
   }
-  const Status why = !opt.reuse_file          ? CancelledError("not reused")
+  const Status why = !opt.reuse_file         ? CancelledError("not reused")
                      : out.file_refused.ok() ? NotFoundError("no such file")
                                              : out.file_refused;
   if (!opt.build_if_needed) return FailedPreconditionError(file.string() + " cannot be used: " + why.ToString());

@@ -1,10 +1,10 @@
 #include "essgraph/graph/transitions.h"
 
-#include "util/parallel.h"
-
 #include <algorithm>
 #include <chrono>
 #include <mutex>
+
+#include "util/parallel.h"
 
 namespace essgraph {
 
@@ -52,11 +52,12 @@ void FillDtw(const SquareMatrix& d, std::uint32_t i, std::uint32_t j0, std::uint
 StatusOr<TransitionCosts> ComputeTransitionCosts(const SquareMatrix& d, const FrameLayout& layout,
                                                  const TransitionOptions& opt) {
   const std::uint32_t n = layout.size();
-  if (d.n != n) return InvalidArgumentError("distance matrix is " + std::to_string(d.n) + " square, dataset has " +
-                                            std::to_string(n) + " frames");
+  if (d.n != n)
+    return InvalidArgumentError("distance matrix is " + std::to_string(d.n) + " square, dataset has " +
+                                std::to_string(n) + " frames");
   if (opt.l_min < 1 || opt.l_max < opt.l_min || opt.l_max > 255)
-    return InvalidArgumentError("need 1 <= l_min <= l_max <= 255, got l_min " + std::to_string(opt.l_min) +
-                                ", l_max " + std::to_string(opt.l_max));
+    return InvalidArgumentError("need 1 <= l_min <= l_max <= 255, got l_min " + std::to_string(opt.l_min) + ", l_max " +
+                                std::to_string(opt.l_max));
   if (!(opt.alpha > 0) || !std::isfinite(opt.alpha))
     return InvalidArgumentError("alpha must be positive and finite, got " + std::to_string(opt.alpha));
   TransitionCosts out;

@@ -61,9 +61,13 @@ class MatrixJob {
   /// Resident mode, phase 1: allocates the feature slots (may throw std::bad_alloc).
   void AllocateResident() { all_.resize(n_); }
   /// Resident mode, phase 1 worker: features of every frame, frames handed out dynamically.
-  void FeatureWorker() { Guarded([this] { ComputeAllFeatures(); }); }
+  void FeatureWorker() {
+    Guarded([this] { ComputeAllFeatures(); });
+  }
   /// Phase 2 worker: block rows I = 0, 1, ... (longest first), each against blocks J >= I.
-  void PairWorker() { Guarded([this] { ComputePairs(); }); }
+  void PairWorker() {
+    Guarded([this] { ComputePairs(); });
+  }
 
  private:
   // No exception may leave a thread: an allocation failure stops every worker and is reported.
@@ -117,7 +121,8 @@ class MatrixJob {
     if (resident_) return all_.data() + std::size_t(b) * block_;
     const std::uint32_t f0 = b * block_, f1 = std::min(n_, f0 + block_);
     scratch.resize(block_);
-    for (std::uint32_t f = f0; f < f1; ++f) ComputePoseFeaturesInto(ds_.topology, frames_[f], weights_, scratch[f - f0]);
+    for (std::uint32_t f = f0; f < f1; ++f)
+      ComputePoseFeaturesInto(ds_.topology, frames_[f], weights_, scratch[f - f0]);
     return scratch.data();
   }
 
@@ -153,7 +158,8 @@ StatusOr<DistanceMatrix> Compute(const Dataset& ds, const DistanceMatrixOptions&
   MatrixJob<Scalar> job(ds, weights, opt, out);
   unsigned threads = WorkerCount(opt.threads, ds.num_frames());
   job.Plan(threads);
-  threads = std::max(1u, std::min<unsigned>(threads, std::max(1u, job.resident() ? ds.num_frames() : job.num_blocks())));
+  threads =
+      std::max(1u, std::min<unsigned>(threads, std::max(1u, job.resident() ? ds.num_frames() : job.num_blocks())));
   job.Plan(threads);
 
   const auto tick = [&] {
@@ -167,12 +173,16 @@ StatusOr<DistanceMatrix> Compute(const Dataset& ds, const DistanceMatrixOptions&
       return ResourceExhaustedError("cannot allocate the pose features (" + std::to_string(job.feature_bytes(threads)) +
                                     " bytes); lower DistanceMatrixOptions::max_feature_bytes");
     }
-    RunOnThreads(threads, [&](unsigned) { job.FeatureWorker(); }, tick, opt.progress_interval_s);
+    RunOnThreads(
+        threads, [&](unsigned) { job.FeatureWorker(); }, tick, opt.progress_interval_s);
     feature_seconds = Seconds(start);
   }
-  if (!job.cancelled() && !job.out_of_memory()) RunOnThreads(threads, [&](unsigned) { job.PairWorker(); }, tick, opt.progress_interval_s);
+  if (!job.cancelled() && !job.out_of_memory())
+    RunOnThreads(
+        threads, [&](unsigned) { job.PairWorker(); }, tick, opt.progress_interval_s);
   if (job.out_of_memory())
-    return ResourceExhaustedError("out of memory computing pose features (" + std::to_string(job.feature_bytes(threads)) +
+    return ResourceExhaustedError("out of memory computing pose features (" +
+                                  std::to_string(job.feature_bytes(threads)) +
                                   " bytes planned); lower DistanceMatrixOptions::max_feature_bytes");
   if (job.cancelled())
     return CancelledError("distance matrix cancelled after " + std::to_string(job.done()) + " of " +

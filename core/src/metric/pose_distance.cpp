@@ -86,9 +86,14 @@ RigidAlignment AlignmentFromSums(double c, double s, double amx, double amz, dou
 inline double AtanhHalf(double x) {
   const double z = x * x;
   const double p = (((-8.54074331929669305196E-1 * z + 1.20426861384072379242E1) * z - 4.61252884198732692637E1) * z +
-                    6.54566728676544377376E1) * z - 3.09092539379866942570E1;
-  const double q = ((((z - 1.95638849376911654834E1) * z + 1.08938092147140262656E2) * z - 2.49839401325893582852E2) * z +
-                    2.52006675691344555838E2) * z - 9.27277618139601130017E1;
+                    6.54566728676544377376E1) *
+                       z -
+                   3.09092539379866942570E1;
+  const double q =
+      ((((z - 1.95638849376911654834E1) * z + 1.08938092147140262656E2) * z - 2.49839401325893582852E2) * z +
+       2.52006675691344555838E2) *
+          z -
+      9.27277618139601130017E1;
   return x + x * z * (p / q);
 }
 
@@ -227,7 +232,7 @@ double PoseDistanceAtYaw(const BasicPoseFeatures<Scalar>& a, const BasicPoseFeat
     // Large stretches (s1 / s2 > 3): ln of (s1 / s2) = (H + K)^2 / (H^2 - K^2), H^2 - K^2 = 4 b11 b22 a11 a22.
     const double r = x <= 0.5 ? 2.0 * AtanhHalf(x) : std::log((h + kh) * (h + kh) / (4.0 * (b11 * b22) * (a11 * a22)));
     const double dl = double(B.log_double_area) - double(A.log_double_area);  // ln s1 + ln s2
-    sum_log_s += std::sqrt(0.75 * dl * dl + 0.5 * r * r);  // ln s3 = dl / 2
+    sum_log_s += std::sqrt(0.75 * dl * dl + 0.5 * r * r);                     // ln s3 = dl / 2
     // Rotation: 2D polar rotation of A is phi with (cos, sin) ~ (al + ga, -be); its half-angle
     // quaternion about q3 is ~ (H + m, 0, 0, -n) (unnormalised: only the angle is used).
     const double c3 = h + m, s3 = -n;
@@ -316,7 +321,7 @@ double PoseDistanceReference(const Topology& topology, const FrameView& a, const
     if ((u * v.transpose()).determinant() < 0) u.col(2) = -u.col(2);  // det T <= 0: the rotation with det +1
     const Eigen::Matrix3d rot = u * v.transpose();
     const Eigen::Matrix3d s = v * svd.singularValues().asDiagonal() * v.transpose();  // |sigma|
-    const double log_r = kSqrt2 * Eigen::AngleAxisd(rot).angle();                      // ||log R||_F
+    const double log_r = kSqrt2 * Eigen::AngleAxisd(rot).angle();                     // ||log R||_F
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(s);
     const double log_s = es.eigenvalues().cwiseAbs().array().log().matrix().norm();  // ||log S||_F
     sum += kInvSqrt2 * (log_r + log_s);

@@ -1,11 +1,12 @@
-#include "essgraph/synth/plan_report.h"
-
 #include <algorithm>
 #include <limits>
 
+#include "essgraph/synth/plan_report.h"
+
 namespace essgraph {
 
-double FootSlidingCm(const std::vector<FramePositions>& frames, std::uint32_t* contact_frames, const std::vector<bool>* only) {
+double FootSlidingCm(const std::vector<FramePositions>& frames, std::uint32_t* contact_frames,
+                     const std::vector<bool>* only) {
   float floor = std::numeric_limits<float>::infinity();
   for (const FramePositions& f : frames) floor = std::min(floor, f.col(1).minCoeff());
   double sum = 0;

@@ -15,14 +15,14 @@
 namespace essgraph::geodesic_kernel {
 
 struct Args {
-  const float* a = nullptr;              ///< #V x 3 row-major (FrameView data)
-  const float* b = nullptr;              ///< #V x 3 row-major, before the alignment's rotation
+  const float* a = nullptr;                  ///< #V x 3 row-major (FrameView data)
+  const float* b = nullptr;                  ///< #V x 3 row-major, before the alignment's rotation
   const std::uint32_t* triangles = nullptr;  ///< #F x 3
   std::size_t num_triangles = 0;
-  double ry[9] = {};                     ///< R_y row-major, applied to b's edges
+  double ry[9] = {};  ///< R_y row-major, applied to b's edges
   double lambda = 0;
   double degenerate_edge = 0, degenerate_double_area = 0;  ///< pose_distance.h's floors
-  double* out = nullptr;                 ///< #F x 6: [e1 | e2] column-major (TriangleEdges layout)
+  double* out = nullptr;                                   ///< #F x 6: [e1 | e2] column-major (TriangleEdges layout)
   void (*fallback)(void* context, std::size_t triangle) = nullptr;  ///< called for each triangle left out
   void* fallback_context = nullptr;
 };

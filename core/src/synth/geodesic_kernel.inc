@@ -75,18 +75,18 @@ void Compute(Block& blk, std::size_t n, const double* ry, double lambda, double 
   const double r00 = ry[0], r01 = ry[1], r02 = ry[2], r10 = ry[3], r11 = ry[4], r12 = ry[5], r20 = ry[6], r21 = ry[7],
                r22 = ry[8];
   for (std::size_t i = 0; i < n; ++i) {
-    const Frame fa = MakeFrame(blk.a1x[i], blk.a1y[i], blk.a1z[i], blk.a2x[i], blk.a2y[i], blk.a2z[i], min_edge,
-                               min_double_area);
+    const Frame fa =
+        MakeFrame(blk.a1x[i], blk.a1y[i], blk.a1z[i], blk.a2x[i], blk.a2y[i], blk.a2z[i], min_edge, min_double_area);
     const double bx1 = blk.b1x[i], by1 = blk.b1y[i], bz1 = blk.b1z[i];
     const double bx2 = blk.b2x[i], by2 = blk.b2y[i], bz2 = blk.b2z[i];
-    const Frame fb = MakeFrame(r00 * bx1 + r01 * by1 + r02 * bz1, r10 * bx1 + r11 * by1 + r12 * bz1,
-                               r20 * bx1 + r21 * by1 + r22 * bz1, r00 * bx2 + r01 * by2 + r02 * bz2,
-                               r10 * bx2 + r11 * by2 + r12 * bz2, r20 * bx2 + r21 * by2 + r22 * bz2, min_edge,
-                               min_double_area);
+    const Frame fb =
+        MakeFrame(r00 * bx1 + r01 * by1 + r02 * bz1, r10 * bx1 + r11 * by1 + r12 * bz1,
+                  r20 * bx1 + r21 * by1 + r22 * bz1, r00 * bx2 + r01 * by2 + r02 * bz2,
+                  r10 * bx2 + r11 * by2 + r12 * bz2, r20 * bx2 + r21 * by2 + r22 * bz2, min_edge, min_double_area);
     // A = P_b P_a^-1 = [[al, be], [0, ga]]; its 2x2 polar R_phi S_2 (c, s the cosine and sine of phi).
     const double inv11 = 1.0 / fa.p11, inv22 = 1.0 / fa.p22;
     const double al = fb.p11 * inv11, ga = fb.p22 * inv22;
-    const double be = (fb.p12 - al * fa.p12) * inv22;  // (pb12 pa11 - pb11 pa12) / (pa11 pa22)
+    const double be = (fb.p12 - al * fa.p12) * inv22;         // (pb12 pa11 - pb11 pa12) / (pa11 pa22)
     const double hs = Sqrt((al + ga) * (al + ga) + be * be);  // sigma1 + sigma2
     const double ks = Sqrt((al - ga) * (al - ga) + be * be);  // sigma1 - sigma2
     const double invhs = 1.0 / hs;
@@ -173,10 +173,14 @@ void Compute(Block& blk, std::size_t n, const double* ry, double lambda, double 
       const double scale = vn > 0 ? sn / (vn > 0 ? vn : 1.0) : lambda;
       const double lx = scale * vx, ly = scale * vy, lz = scale * vz;
       // u = Q_a[:, 0:2] Y, then rotated by the quaternion (cs, l): u + 2 cs (l x u) + 2 l x (l x u).
-      const double u0x = y00 * fa.q1x + y10 * fa.q2x, u0y = y00 * fa.q1y + y10 * fa.q2y, u0z = y00 * fa.q1z + y10 * fa.q2z;
-      const double u1x = y01 * fa.q1x + y11 * fa.q2x, u1y = y01 * fa.q1y + y11 * fa.q2y, u1z = y01 * fa.q1z + y11 * fa.q2z;
-      const double t0x = 2.0 * (ly * u0z - lz * u0y), t0y = 2.0 * (lz * u0x - lx * u0z), t0z = 2.0 * (lx * u0y - ly * u0x);
-      const double t1x = 2.0 * (ly * u1z - lz * u1y), t1y = 2.0 * (lz * u1x - lx * u1z), t1z = 2.0 * (lx * u1y - ly * u1x);
+      const double u0x = y00 * fa.q1x + y10 * fa.q2x, u0y = y00 * fa.q1y + y10 * fa.q2y,
+                   u0z = y00 * fa.q1z + y10 * fa.q2z;
+      const double u1x = y01 * fa.q1x + y11 * fa.q2x, u1y = y01 * fa.q1y + y11 * fa.q2y,
+                   u1z = y01 * fa.q1z + y11 * fa.q2z;
+      const double t0x = 2.0 * (ly * u0z - lz * u0y), t0y = 2.0 * (lz * u0x - lx * u0z),
+                   t0z = 2.0 * (lx * u0y - ly * u0x);
+      const double t1x = 2.0 * (ly * u1z - lz * u1y), t1y = 2.0 * (lz * u1x - lx * u1z),
+                   t1z = 2.0 * (lx * u1y - ly * u1x);
       o0x = u0x + cs * t0x + (ly * t0z - lz * t0y);
       o0y = u0y + cs * t0y + (lz * t0x - lx * t0z);
       o0z = u0z + cs * t0z + (lx * t0y - ly * t0x);

@@ -11,9 +11,9 @@
 #include <string>
 #include <utility>
 
+#include "synth/geodesic_kernel.h"
 #include "util/cephes_math.h"
 #include "util/frame_math.h"
-#include "synth/geodesic_kernel.h"
 
 namespace essgraph {
 namespace {
@@ -264,7 +264,8 @@ void InterpolateTriangleEdgesReference(const Topology& topology, const FrameView
         const Eigen::AngleAxisd aa(rot);
         const Eigen::Matrix3d rot_l = Eigen::AngleAxisd(lambda * aa.angle(), aa.axis()).toRotationMatrix();
         Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(sym);
-        const Eigen::Vector3d pw = es.eigenvalues().array().log().unaryExpr([lambda](double l) { return std::exp(lambda * l); });
+        const Eigen::Vector3d pw =
+            es.eigenvalues().array().log().unaryExpr([lambda](double l) { return std::exp(lambda * l); });
         const Eigen::Matrix3d sym_l = es.eigenvectors() * pw.asDiagonal() * es.eigenvectors().transpose();
         return rot_l * sym_l * fa.leftCols<2>();
       });
@@ -282,10 +283,11 @@ StatusOr<InterpolationResult> InterpolatePosesWithAlignment(const InterpolationC
                                 " alignment weights for " + std::to_string(nv) + " vertices");
   if (!std::isfinite(lambda)) return InvalidArgumentError("InterpolatePoses: lambda is not finite");
   InterpolationResult result;
-  result.alignment = options.alignment ? *options.alignment
-                                       : AlignOnFloor(a, b, options.weights.empty()
-                                                                ? std::span<const double>(context.alignment_weights)
-                                                                : options.weights);
+  result.alignment =
+      options.alignment
+          ? *options.alignment
+          : AlignOnFloor(
+                a, b, options.weights.empty() ? std::span<const double>(context.alignment_weights) : options.weights);
   const PoissonSolver& solver = context.solver;
   std::vector<TriangleEdges> edges;
   GeodesicEdgesAll(solver.triangles(), a, b, result.alignment, lambda, edges, options.kernel);
@@ -304,8 +306,9 @@ StatusOr<InterpolationResult> InterpolatePosesWithAlignment(const InterpolationC
   }
   std::vector<Eigen::Vector3d> target(solver.num_components());
   for (std::uint32_t c = 0; c < solver.num_components(); ++c)
-    target[c] = constrained[c] ? Eigen::Vector3d::Zero()
-                               : Eigen::Vector3d((1 - lambda) * ma[c] + lambda * AlignedMean(mb[c], result.alignment) + delta);
+    target[c] = constrained[c]
+                    ? Eigen::Vector3d::Zero()
+                    : Eigen::Vector3d((1 - lambda) * ma[c] + lambda * AlignedMean(mb[c], result.alignment) + delta);
   const auto& comp = solver.vertex_component();
   result.positions.resize(nv, 3);
   for (std::uint32_t v = 0; v < nv; ++v)

@@ -18,11 +18,14 @@ FramePositions PlaceFrame(const FrameView& f, const FloorMotion& m) {
 
 StatusOr<MotionStream> MotionStream::Create(const Dataset& ds, const BuiltGraph& g, const SynthesisIndex& idx,
                                             const InterpolationContext& ctx, Plan plan, const StreamOptions& opt) {
-  if (idx.n != ds.num_frames() || g.graph.n != idx.n) return FailedPreconditionError("stream: graph does not match the dataset");
-  if (ctx.num_vertices() != ds.num_vertices()) return FailedPreconditionError("stream: interpolation context of another topology");
+  if (idx.n != ds.num_frames() || g.graph.n != idx.n)
+    return FailedPreconditionError("stream: graph does not match the dataset");
+  if (ctx.num_vertices() != ds.num_vertices())
+    return FailedPreconditionError("stream: interpolation context of another topology");
   if (plan.start >= idx.n) return InvalidArgumentError("stream: plan starts at frame " + std::to_string(plan.start));
   for (const PlanStep& s : plan.steps)
-    if (s.from >= idx.n || s.to >= idx.n || (s.kind == StepKind::kTransition && (s.edge < 0 || s.edge >= (long long)g.graph.edges.size())))
+    if (s.from >= idx.n || s.to >= idx.n ||
+        (s.kind == StepKind::kTransition && (s.edge < 0 || s.edge >= (long long)g.graph.edges.size())))
       return InvalidArgumentError("stream: plan step out of range");
   MotionStream m(ds, g, idx, ctx, std::move(plan), opt);
   m.w_ = m.plan_.start_motion;
@@ -80,12 +83,14 @@ Status MotionStream::AdvanceImpl(StreamFrame* out, bool positions) {
     if (t == L) {
       out->positions = b;  // the last blend frame is the target frame itself
     } else {
-      const Eigen::Vector3d ca = a.cast<double>().colwise().mean().transpose(), cb = b.cast<double>().colwise().mean().transpose();
+      const Eigen::Vector3d ca = a.cast<double>().colwise().mean().transpose(),
+                            cb = b.cast<double>().colwise().mean().transpose();
       InterpolationOptions io;
       io.alignment = RigidAlignment{};  // b is already placed; blend in place
       io.centroid = (1 - lam) * ca + lam * cb;
       if (opt_.plant_feet) io.constraints = anchors_;
-      auto r = InterpolatePosesWithAlignment(*ctx_, FrameView(a.data(), a.rows(), 3), FrameView(b.data(), b.rows(), 3), lam, io);
+      auto r = InterpolatePosesWithAlignment(*ctx_, FrameView(a.data(), a.rows(), 3), FrameView(b.data(), b.rows(), 3),
+                                             lam, io);
       if (!r.ok()) return r.status();
       out->positions = std::move(r->positions);
     }
@@ -130,7 +135,8 @@ StatusOr<FramePositions> TransitionFrameLocal(const Dataset& ds, const BuiltGrap
     return InvalidArgumentError("not a transition edge: " + std::to_string(edge));
   const std::vector<WarpStep> warp = g.EdgeWarp(edge);
   const auto L = static_cast<std::uint32_t>(warp.size());
-  if (t < 1 || t > L) return InvalidArgumentError("transition step " + std::to_string(t) + " outside 1.." + std::to_string(L));
+  if (t < 1 || t > L)
+    return InvalidArgumentError("transition step " + std::to_string(t) + " outside 1.." + std::to_string(L));
   // In target coordinates the source clip sits at the inverse of the junction alignment.
   const FloorMotion m = idx.edge_motion[edge];
   FloorMotion inv;
@@ -141,12 +147,14 @@ StatusOr<FramePositions> TransitionFrameLocal(const Dataset& ds, const BuiltGrap
   if (t == L) return b;
   const FramePositions a = PlaceFrame(ds.frame(FrameId(warp[t - 1].src)), inv);
   const double lam = BlendWeight(t, L);
-  const Eigen::Vector3d ca = a.cast<double>().colwise().mean().transpose(), cb = b.cast<double>().colwise().mean().transpose();
+  const Eigen::Vector3d ca = a.cast<double>().colwise().mean().transpose(),
+                        cb = b.cast<double>().colwise().mean().transpose();
   InterpolationOptions io;
   io.alignment = RigidAlignment{};
   io.centroid = (1 - lam) * ca + lam * cb;
-  ESSGRAPH_ASSIGN_OR_RETURN(InterpolationResult r,
-                            InterpolatePosesWithAlignment(ctx, FrameView(a.data(), a.rows(), 3), FrameView(b.data(), b.rows(), 3), lam, io));
+  ESSGRAPH_ASSIGN_OR_RETURN(
+      InterpolationResult r,
+      InterpolatePosesWithAlignment(ctx, FrameView(a.data(), a.rows(), 3), FrameView(b.data(), b.rows(), 3), lam, io));
   return std::move(r.positions);
 }
 

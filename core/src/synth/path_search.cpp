@@ -19,8 +19,8 @@ using synth_internal::MsSince;
 struct PathState {
   std::uint32_t node = 0;
   FloorMotion w;
-  double sigma = 0;          ///< progress: arc length travelled by the root
-  double schedule = 0;       ///< where a plan at the behaviours' natural speed would be
+  double sigma = 0;     ///< progress: arc length travelled by the root
+  double schedule = 0;  ///< where a plan at the behaviours' natural speed would be
   Eigen::Vector2d p = Eigen::Vector2d::Zero();
   double cost = 0;           ///< objective so far (realism + path + label + speed)
   std::uint32_t frames = 0;  ///< output frames since the search root
@@ -87,8 +87,6 @@ struct FloorPath {
   }
 };
 
-
-
 struct PathSearch {
   const BuiltGraph& g;
   const SynthesisIndex& idx;
@@ -127,7 +125,9 @@ struct PathSearch {
     for (std::size_t i = steps; i-- > 0;) {
       const double a = double(i) * kScheduleStep;
       const int want = required_label(a);
-      const double v = path.speed_mps > 0 ? path.speed_mps / idx.fps : want >= 0 ? idx.label_speed[want] : idx.max_speed * 0.5;
+      const double v = path.speed_mps > 0 ? path.speed_mps / idx.fps
+                       : want >= 0        ? idx.label_speed[want]
+                                          : idx.max_speed * 0.5;
       schedule_to_end[i] = schedule_to_end[i + 1] + std::min(kScheduleStep, length - a) / std::max(v, 1e-4);
     }
   }
@@ -162,9 +162,13 @@ struct PathSearch {
     std::size_t seg = 0;
     s.sigma = floor.project(q, s.sigma, s.sigma + len, &e, &seg);
     const int want = required_label(s.schedule);
-    s.schedule += wf * (path.speed_mps > 0 ? path.speed_mps / idx.fps : want >= 0 ? idx.label_speed[want] : idx.max_speed * 0.5);
+    s.schedule += wf * (path.speed_mps > 0 ? path.speed_mps / idx.fps
+                        : want >= 0        ? idx.label_speed[want]
+                                           : idx.max_speed * 0.5);
     s.cost += wf * (opt.w_path * e + opt.w_time + opt.w_lag * std::max(0.0, std::min(s.schedule, length) - s.sigma));
-    if (len > 1e-4) s.cost += wf * opt.w_heading * (1 - step.dot(floor.heading(q, s.sigma, seg, e > kPursuitOffset ? opt.pursuit_m : 0.0)) / len);
+    if (len > 1e-4)
+      s.cost += wf * opt.w_heading *
+                (1 - step.dot(floor.heading(q, s.sigma, seg, e > kPursuitOffset ? opt.pursuit_m : 0.0)) / len);
     const int l = required_label(s.sigma);
     if (l >= 0 && !idx.clip_has_label[l][clip]) s.cost += wf * opt.w_label;
     if (path.speed_mps > 0) s.cost += wf * opt.w_speed * std::abs(len / wf * idx.fps - path.speed_mps);
@@ -206,7 +210,8 @@ struct PathSearch {
     const auto L = static_cast<std::uint32_t>(warp.size());
     for (std::uint32_t t = 1; t <= L; ++t) {
       const double lam = BlendWeight(t, L);
-      const Eigen::Vector2d q = (1 - lam) * s.w.apply(idx.root[warp[t - 1].src]) + lam * target.apply(idx.root[warp[t - 1].dst]);
+      const Eigen::Vector2d q =
+          (1 - lam) * s.w.apply(idx.root[warp[t - 1].src]) + lam * target.apply(idx.root[warp[t - 1].dst]);
       frame_cost(s, q, idx.clip_of[lam < 0.5 ? warp[t - 1].src : warp[t - 1].dst]);
     }
     s.cost += g.graph.edges[k].cost / idx.distance_scale + opt.w_transition;
@@ -315,7 +320,8 @@ struct PathSearch {
       current.resize(mark);
     };
     if (k == 0) {
-      for (std::size_t i = 1; i < children.size() && !lds_limited; ++i) lds_limited = !opt.prune || children[i].key < best;
+      for (std::size_t i = 1; i < children.size() && !lds_limited; ++i)
+        lds_limited = !opt.prune || children[i].key < best;
       descend(0, 0);
       return;
     }
@@ -357,7 +363,8 @@ struct PathSearch {
 StatusOr<Plan> PlanPath(const Dataset& ds, const BuiltGraph& g, const SynthesisIndex& idx, const PathConstraint& path,
                         const SearchOptions& opt) {
   ESSGRAPH_RETURN_IF_ERROR(ValidatePath(path, ds));
-  if (g.graph.n != idx.n || g.graph.n != ds.num_frames()) return FailedPreconditionError("graph does not match the dataset");
+  if (g.graph.n != idx.n || g.graph.n != ds.num_frames())
+    return FailedPreconditionError("graph does not match the dataset");
   const auto t0 = Clock::now();
   PathSearch ps{g, idx, path, opt};
   ps.length = ps.floor.length();
@@ -398,8 +405,9 @@ StatusOr<Plan> PlanPath(const Dataset& ds, const BuiltGraph& g, const SynthesisI
       have_start = true;
     }
   }
-  if (!have_start) return FailedPreconditionError("no frame of the dataset can start the path (behaviour '" +
-                                                  (first_label >= 0 ? idx.labels[first_label] : std::string("any")) + "')");
+  if (!have_start)
+    return FailedPreconditionError("no frame of the dataset can start the path (behaviour '" +
+                                   (first_label >= 0 ? idx.labels[first_label] : std::string("any")) + "')");
   const std::uint64_t start_work = ps.work;  // the choice of a start is not part of the budget
   const std::uint64_t start_expansions = ps.expansions;
   ps.make_schedule();
@@ -434,8 +442,8 @@ StatusOr<Plan> PlanPath(const Dataset& ds, const BuiltGraph& g, const SynthesisI
     };
     const double elapsed_ms = MsSince(t0);
     const double horizon_ms = std::max(5.0, (opt.budget_ms - elapsed_ms) / horizons_left);
-    ps.deadline = std::min(Clock::now() + std::chrono::microseconds(static_cast<long long>(horizon_ms * 1000)),
-                           search_deadline);
+    ps.deadline =
+        std::min(Clock::now() + std::chrono::microseconds(static_cast<long long>(horizon_ms * 1000)), search_deadline);
     if (opt.max_expansions > 0)
       ps.expansion_limit = ps.expansions + share(opt.max_expansions, ps.expansions - start_expansions);
     if (opt.max_work > 0) ps.work_limit = ps.work + share(opt.max_work, ps.work - start_work);

@@ -42,7 +42,8 @@ void SummarisePlan(const Dataset& ds, const BuiltGraph& g, Plan& plan) {
   const double scale = g.params.distance_scale > 0 ? g.params.distance_scale : 1.0;
   auto clip_of = [&](std::uint32_t f) { return ds.locate(FrameId(f)).clip.value; };
   auto label_of = [&](std::uint32_t c) { return ds.clips[c].labels.empty() ? std::string() : ds.clips[c].labels[0]; };
-  auto segment = [&](StepKind kind, std::uint32_t first, std::uint32_t last, std::uint32_t frames, std::uint32_t index) {
+  auto segment = [&](StepKind kind, std::uint32_t first, std::uint32_t last, std::uint32_t frames,
+                     std::uint32_t index) {
     PlanSegment seg;
     seg.kind = kind;
     seg.clip = ds.clips[clip_of(last)].name;

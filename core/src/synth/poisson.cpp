@@ -20,7 +20,7 @@ struct PoissonSolver::Factorization {
   ConstraintKey key;
   /// Of the matrix with rows and columns in the solver's fill-reducing order (PoissonSolver::ordering_).
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower, Eigen::NaturalOrdering<int>> ldlt;
-  std::vector<int> row_of;  ///< row of vertex v in the factor (a copy of the solver's ordering)
+  std::vector<int> row_of;                ///< row of vertex v in the factor (a copy of the solver's ordering)
   std::vector<std::uint8_t> constrained;  ///< per component: placed by constraints (not pinned, not centred)
   /// The strictly lower factor L of the LDLT by rows (compressed: row i is entries [row_start[i],
   /// row_start[i + 1]) of col / val), and 1 / D: the solve's forward sweep reads rows, the backward sweep
@@ -61,7 +61,7 @@ struct PoissonSolver::Cache {
 
 struct PoissonSolverAccess {
   static StatusOr<std::shared_ptr<const PoissonSolver::Factorization>> Factor(const PoissonSolver& s,
-                                                                               ConstraintKey key) {
+                                                                              ConstraintKey key) {
     auto f = std::make_shared<PoissonSolver::Factorization>();
     f->constrained.assign(s.num_components_, 0);
     std::vector<double> diag_add(s.num_vertices_, 0.0);
@@ -121,8 +121,8 @@ struct PoissonSolverAccess {
     for (std::size_t i = 0; i < vertices.size(); ++i) {
       if (vertices[i] >= s.num_vertices_)
         return InvalidArgumentError("Poisson constraint " + std::to_string(i) + ": vertex " +
-                                    std::to_string(vertices[i]) + " out of range (" +
-                                    std::to_string(s.num_vertices_) + " vertices)");
+                                    std::to_string(vertices[i]) + " out of range (" + std::to_string(s.num_vertices_) +
+                                    " vertices)");
       if (!std::isfinite(weights[i]) || !(weights[i] > 0))
         return InvalidArgumentError("Poisson constraint " + std::to_string(i) + ": weight " +
                                     std::to_string(weights[i]) + " must be finite and > 0");
@@ -140,7 +140,7 @@ struct PoissonSolverAccess {
   }
 
   static StatusOr<std::shared_ptr<const PoissonSolver::Factorization>> Lookup(const PoissonSolver& s,
-                                                                               ConstraintKey key) {
+                                                                              ConstraintKey key) {
     {
       std::lock_guard<std::mutex> lock(s.cache_->mu);
       auto& lru = s.cache_->lru;
@@ -166,8 +166,7 @@ struct PoissonSolverAccess {
   /// kStride doubles, the fourth a pad so that a row is two SSE2 pairs). Two partial sums: one chain of
   /// dependent additions would make the sweep latency-bound (a row or column of L has ~20-40 entries).
   static constexpr std::ptrdiff_t kStride = 4;
-  static void SubtractSparseDot(const int* index, const double* val, int begin, int end, const double* y,
-                                double* s) {
+  static void SubtractSparseDot(const int* index, const double* val, int begin, int end, const double* y, double* s) {
     double a[kStride] = {}, b[kStride] = {};
     int p = begin;
     for (; p + 1 < end; p += 2) {
@@ -201,7 +200,7 @@ struct PoissonSolverAccess {
     for (Eigen::Index i = 0; i < n; ++i)  // L y = b
       SubtractSparseDot(f.col.data(), f.val.data(), f.row_start[i], f.row_start[i + 1], yp, yp + kStride * i);
     const int* outer = lm.outerIndexPtr();
-    const int* nnz = lm.innerNonZeroPtr();  // null when compressed
+    const int* nnz = lm.innerNonZeroPtr();       // null when compressed
     for (Eigen::Index j = n - 1; j >= 0; --j) {  // L^T x = D^-1 y
       double* yj = yp + kStride * j;
       for (int c = 0; c < kStride; ++c) yj[c] *= f.inv_d[std::size_t(j)];
@@ -216,8 +215,7 @@ struct PoissonSolverAccess {
     }
   }
 
-  static void SolveWith(const PoissonSolver& s, const PoissonSolver::Factorization& f, PositionsXd& b,
-                        PositionsXd& x) {
+  static void SolveWith(const PoissonSolver& s, const PoissonSolver::Factorization& f, PositionsXd& b, PositionsXd& x) {
     for (std::uint32_t c = 0; c < s.num_components_; ++c)
       if (!f.constrained[c]) b.row(s.component_pin_[c]).setZero();
     InterleavedSolve(f, b, x);

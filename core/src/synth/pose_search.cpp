@@ -27,7 +27,7 @@ StatusOr<Plan> PlanPoses(const Dataset& ds, const BuiltGraph& g, const Synthesis
   plan.optimal = true;
   std::uint32_t current = kNoNode;  // kNoNode: free start
   std::uint64_t expanded = 0;
-  long long now = 0;                // frames output so far, minus one (frame index of `current`)
+  long long now = 0;  // frames output so far, minus one (frame index of `current`)
   constexpr float kInf = std::numeric_limits<float>::infinity();
   for (std::size_t target_i = 0; target_i < poses.poses.size(); ++target_i) {
     const auto target = static_cast<std::uint32_t>(poses.poses[target_i].frame);
@@ -56,8 +56,8 @@ StatusOr<Plan> PlanPoses(const Dataset& ds, const BuiltGraph& g, const Synthesis
       T = std::max<long long>(1, delta + tol + extra);
       if (T > 200000 || std::uint64_t(T) * n > 400000000ULL) {
         if (extra == slack)
-          return ResourceExhaustedError("poses: a gap of " + std::to_string(delta) + " frames over " + std::to_string(n) +
-                                        " frames is too large to plan exactly");
+          return ResourceExhaustedError("poses: a gap of " + std::to_string(delta) + " frames over " +
+                                        std::to_string(n) + " frames is too large to plan exactly");
         break;  // reported below as unreachable
       }
       cost.assign(std::size_t(T + 1) * n, kInf);

@@ -16,7 +16,8 @@ Status ValidatePath(const PathConstraint& path, const Dataset& ds) {
     if (!labels.count(b.label)) {
       std::string have;
       for (const auto& l : labels) have += (have.empty() ? "" : ", ") + l;
-      return InvalidArgumentError("path: behaviour '" + b.label + "' is not in dataset '" + ds.name + "' (labels: " + have + ")");
+      return InvalidArgumentError("path: behaviour '" + b.label + "' is not in dataset '" + ds.name +
+                                  "' (labels: " + have + ")");
     }
   return Status::Ok();
 }
@@ -41,7 +42,8 @@ Status ResolvePoses(PoseConstraint& poses, const Dataset& ds, const std::string&
       return InvalidArgumentError(w + ".mesh " + file.string() + " does not have the dataset's topology (" +
                                   std::to_string(ds.num_vertices()) + " vertices, same faces)");
     if (frame_features.empty())
-      for (std::uint32_t f = 0; f < n; ++f) frame_features.push_back(ComputePoseFeatures(ds.topology, ds.frame(FrameId(f))));
+      for (std::uint32_t f = 0; f < n; ++f)
+        frame_features.push_back(ComputePoseFeatures(ds.topology, ds.frame(FrameId(f))));
     const PoseFeatures q = ComputePoseFeatures(ds.topology, FrameView(mesh.positions.data(), mesh.positions.rows(), 3));
     double best = std::numeric_limits<double>::infinity();
     for (std::uint32_t f = 0; f < n; ++f) {

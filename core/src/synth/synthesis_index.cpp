@@ -48,7 +48,8 @@ void PlantedThroughBlend(const SynthesisIndex& idx, const std::vector<WarpStep>&
   for (const WarpStep& w : warp)
     for (std::uint32_t f : {w.src, w.dst}) {
       scratch.clear();
-      std::set_intersection(out.begin(), out.end(), idx.contacts[f].begin(), idx.contacts[f].end(), std::back_inserter(scratch));
+      std::set_intersection(out.begin(), out.end(), idx.contacts[f].begin(), idx.contacts[f].end(),
+                            std::back_inserter(scratch));
       out.swap(scratch);
     }
 }
@@ -56,8 +57,9 @@ void PlantedThroughBlend(const SynthesisIndex& idx, const std::vector<WarpStep>&
 StatusOr<SynthesisIndex> BuildSynthesisIndex(const Dataset& ds, const BuiltGraph& g, bool align_planted_feet) {
   SynthesisIndex x;
   x.n = ds.num_frames();
-  if (g.graph.n != x.n) return FailedPreconditionError("graph has " + std::to_string(g.graph.n) + " nodes, dataset '" +
-                                                       ds.name + "' has " + std::to_string(x.n) + " frames");
+  if (g.graph.n != x.n)
+    return FailedPreconditionError("graph has " + std::to_string(g.graph.n) + " nodes, dataset '" + ds.name + "' has " +
+                                   std::to_string(x.n) + " frames");
   x.distance_scale = g.params.distance_scale > 0 ? g.params.distance_scale : 1.0;
   x.fps = ds.clips.empty() ? 30 : ds.clips[0].fps;
   x.root.resize(x.n);
@@ -77,7 +79,8 @@ StatusOr<SynthesisIndex> BuildSynthesisIndex(const Dataset& ds, const BuiltGraph
     }
     for (std::uint32_t f = 0; f < clip.num_frames; ++f) {
       const std::uint32_t a = first + (f > 0 ? f - 1 : f), b = first + (f + 1 < clip.num_frames ? f + 1 : f);
-      x.velocity[first + f] = b > a ? Eigen::Vector2d((x.root[b] - x.root[a]) / double(b - a)) : Eigen::Vector2d::Zero();
+      x.velocity[first + f] =
+          b > a ? Eigen::Vector2d((x.root[b] - x.root[a]) / double(b - a)) : Eigen::Vector2d::Zero();
       x.max_speed = std::max(x.max_speed, x.velocity[first + f].norm());
       if (f + 1 < clip.num_frames) x.successor[first + f] = first + f + 1;
     }
@@ -117,7 +120,8 @@ StatusOr<SynthesisIndex> BuildSynthesisIndex(const Dataset& ds, const BuiltGraph
     const GraphEdge& e = g.graph.edges[k];
     if (g.details[k].kind == EdgeKind::kTransition) {
       const std::uint32_t j0 = e.v + 1 - g.details[k].l_dst;
-      x.edge_motion[k] = FromAlignment(AlignOnFloor(ds.frame(FrameId(e.u)), ds.frame(FrameId(j0)), means[e.u], means[j0]));
+      x.edge_motion[k] =
+          FromAlignment(AlignOnFloor(ds.frame(FrameId(e.u)), ds.frame(FrameId(j0)), means[e.u], means[j0]));
       if (!align_planted_feet) continue;
       // Foot-aware junction: vertices planted in every blended frame of both clips (a foot on the floor
       // through the whole blend) are made to coincide by moving the target clip on the floor (the yaw is

@@ -6,6 +6,8 @@
 namespace essgraph::synth_internal {
 
 using Clock = std::chrono::steady_clock;
-inline double MsSince(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+inline double MsSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
 
 }  // namespace essgraph::synth_internal

@@ -59,7 +59,8 @@ StatusOr<ChunkReader> ChunkReader::Open(std::span<const std::uint8_t> file, cons
                                         std::uint32_t version, const std::string& name) {
   const std::string kind(magic.begin(), magic.end());
   if (file.size() < kChunkFileHeaderBytes) return DataLossError(name + ": not a " + kind + " file (too short)");
-  if (std::memcmp(file.data(), magic.data(), 8) != 0) return DataLossError(name + ": not a " + kind + " file (bad magic)");
+  if (std::memcmp(file.data(), magic.data(), 8) != 0)
+    return DataLossError(name + ": not a " + kind + " file (bad magic)");
   if (Hash64(file.data(), 32) != Get<std::uint64_t>(file.data() + 32))
     return DataLossError(name + ": corrupt header (checksum mismatch)");
   const auto file_version = Get<std::uint32_t>(file.data() + 8);
@@ -69,8 +70,9 @@ StatusOr<ChunkReader> ChunkReader::Open(std::span<const std::uint8_t> file, cons
   const auto chunks = Get<std::uint32_t>(file.data() + 12);
   const auto payload_bytes = Get<std::uint64_t>(file.data() + 16);
   if (file.size() - kChunkFileHeaderBytes != payload_bytes)
-    return DataLossError(name + ": truncated or padded (payload " + std::to_string(file.size() - kChunkFileHeaderBytes) +
-                         " bytes, header says " + std::to_string(payload_bytes) + ")");
+    return DataLossError(name + ": truncated or padded (payload " +
+                         std::to_string(file.size() - kChunkFileHeaderBytes) + " bytes, header says " +
+                         std::to_string(payload_bytes) + ")");
   const std::span<const std::uint8_t> payload = file.subspan(kChunkFileHeaderBytes);
   if (Hash64(payload) != Get<std::uint64_t>(file.data() + 24))
     return DataLossError(name + ": corrupt payload (checksum mismatch)");

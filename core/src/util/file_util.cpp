@@ -87,11 +87,13 @@ Status AtomicWriteFile(const std::filesystem::path& path, std::span<const std::u
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   std::random_device rd;
-  const std::filesystem::path tmp = dir / ("." + path.filename().string() + ".tmp" + HexU64(rd() ^ (std::uint64_t(::getpid()) << 32)));
+  const std::filesystem::path tmp =
+      dir / ("." + path.filename().string() + ".tmp" + HexU64(rd() ^ (std::uint64_t(::getpid()) << 32)));
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
   if (fd < 0) return InvalidArgumentError("cannot create " + tmp.string() + ": " + ErrnoText());
   Status st = WriteAll(fd, bytes.data(), bytes.size(), tmp.string());
-  if (st.ok() && sync == Sync::kYes && ::fsync(fd) != 0) st = InternalError("fsync " + tmp.string() + ": " + ErrnoText());
+  if (st.ok() && sync == Sync::kYes && ::fsync(fd) != 0)
+    st = InternalError("fsync " + tmp.string() + ": " + ErrnoText());
   if (::close(fd) != 0 && st.ok()) st = InternalError("close " + tmp.string() + ": " + ErrnoText());
   if (st.ok() && std::rename(tmp.c_str(), path.c_str()) != 0)
     st = InternalError("rename to " + path.string() + ": " + ErrnoText());
@@ -109,8 +111,8 @@ Status AtomicWriteFile(const std::filesystem::path& path, std::span<const std::u
 }
 
 Status AtomicWriteFile(const std::filesystem::path& path, const std::string& text, Sync sync) {
-  return AtomicWriteFile(path, std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()),
-                         sync);
+  return AtomicWriteFile(
+      path, std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()), sync);
 }
 
 Status SyncFileSystem(const std::filesystem::path& path) {

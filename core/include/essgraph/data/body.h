@@ -8,8 +8,8 @@
 // vertices), decimated to the wanted size by topology-preserving shortest-edge collapses, then
 // improved by edge flips and tangential relaxation with reprojection onto the iso-surface, so that
 // no rest triangle is degenerate (pose distances use per-triangle deformation gradients). Around
-// 0.1-0.3 s for a humanoid at 8000 triangles (Release). The result is validated (closed, edge- and vertex-manifold, one component, Euler
-// characteristic 2, positive volume, minimum triangle area) and an error explains any failure.
+// 0.1-0.3 s for a humanoid at 8000 triangles (Release). The result is validated (closed, edge- and vertex-manifold, one
+// component, Euler characteristic 2, positive volume, minimum triangle area) and an error explains any failure.
 //
 // Skinning: bone b of the SkinnedMesh is joint b of the skeleton; weights decay smoothly with the
 // distance from a vertex to each bone's capsule, restricted to the nearest bone and its tree
@@ -21,9 +21,9 @@
 #include <span>
 #include <vector>
 
+#include "essgraph/base/status.h"
 #include "essgraph/data/dataset.h"
 #include "essgraph/data/skeleton.h"
-#include "essgraph/base/status.h"
 
 namespace essgraph {
 

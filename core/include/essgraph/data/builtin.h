@@ -20,10 +20,10 @@
 #include <string_view>
 #include <vector>
 
+#include "essgraph/base/status.h"
 #include "essgraph/data/body.h"
 #include "essgraph/data/dataset.h"
 #include "essgraph/data/skeleton.h"
-#include "essgraph/base/status.h"
 
 namespace essgraph {
 

@@ -22,8 +22,8 @@
 #include <string_view>
 #include <vector>
 
-#include "essgraph/data/skeleton.h"
 #include "essgraph/base/status.h"
+#include "essgraph/data/skeleton.h"
 
 namespace essgraph {
 

@@ -9,8 +9,8 @@
 #include <string>
 #include <vector>
 
-#include "essgraph/util/ids.h"
 #include "essgraph/base/status.h"
+#include "essgraph/util/ids.h"
 
 namespace essgraph {
 
@@ -101,8 +101,8 @@ struct TopologyReport {
   std::uint32_t non_manifold_edges = 0;  ///< used by three or more triangles
   std::uint32_t inconsistent_edges = 0;  ///< used twice in the same direction (orientation flips)
   std::uint32_t unreferenced_vertices = 0;
-  std::uint32_t components = 0;          ///< connected components of the triangle graph
-  int euler_characteristic = 0;          ///< V - E + F over referenced vertices
+  std::uint32_t components = 0;  ///< connected components of the triangle graph
+  int euler_characteristic = 0;  ///< V - E + F over referenced vertices
   bool watertight() const { return boundary_edges == 0 && non_manifold_edges == 0; }
 };
 TopologyReport AnalyseTopology(const Topology& topo);

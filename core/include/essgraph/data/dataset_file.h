@@ -12,8 +12,8 @@
 #include <cstdint>
 #include <filesystem>
 
-#include "essgraph/data/dataset.h"
 #include "essgraph/base/status.h"
+#include "essgraph/data/dataset.h"
 
 namespace essgraph {
 

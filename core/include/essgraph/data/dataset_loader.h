@@ -21,18 +21,18 @@
 #include <filesystem>
 #include <string>
 
-#include "essgraph/data/dataset.h"
 #include "essgraph/base/status.h"
+#include "essgraph/data/dataset.h"
 
 namespace essgraph {
 
 struct LoadOptions {
-  double fps = 30.0;             ///< frame rate of a plain folder; BVH resampling target
-  std::string units;             ///< override (empty: manifest's, else "m"; BVH: auto)
-  std::string up;                ///< override (empty: manifest's, else "y")
+  double fps = 30.0;                         ///< frame rate of a plain folder; BVH resampling target
+  std::string units;                         ///< override (empty: manifest's, else "m"; BVH: auto)
+  std::string up;                            ///< override (empty: manifest's, else "y")
   std::filesystem::path makehuman_template;  ///< BVH: skin onto this MakeHuman folder, else the generated body
-  std::string name;              ///< override the dataset name
-  std::vector<std::string> labels;  ///< labels of a single clip loaded from a folder or BVH file
+  std::string name;                          ///< override the dataset name
+  std::vector<std::string> labels;           ///< labels of a single clip loaded from a folder or BVH file
 };
 
 /// `spec` is "builtin", a manifest (.json), a binary dataset file (.esd), a BVH file (.bvh) or a folder

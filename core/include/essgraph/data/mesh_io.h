@@ -5,9 +5,9 @@
 #include <string>
 #include <vector>
 
+#include "essgraph/base/status.h"
 #include "essgraph/data/dataset.h"
 #include "essgraph/util/file_util.h"
-#include "essgraph/base/status.h"
 
 namespace essgraph {
 
@@ -30,7 +30,7 @@ Topology TriangulateFaces(const std::vector<std::vector<std::uint32_t>>& faces, 
 
 enum class MeshFormat { kObj, kPly };
 StatusOr<MeshFormat> ParseMeshFormat(const std::string& name);  ///< "obj" or "ply"
-const char* MeshFormatExtension(MeshFormat f);                   ///< ".obj" / ".ply"
+const char* MeshFormatExtension(MeshFormat f);                  ///< ".obj" / ".ply"
 
 /// Writes frames of one topology. OBJ is ASCII, each coordinate the shortest decimal that reads back as
 /// the same float (std::to_chars; exact round trip), then 1-based "f a b c" lines; PLY is binary

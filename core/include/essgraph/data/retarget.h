@@ -23,10 +23,10 @@
 #include <string_view>
 #include <vector>
 
+#include "essgraph/base/status.h"
 #include "essgraph/data/bvh.h"
 #include "essgraph/data/dataset.h"
 #include "essgraph/data/skeleton.h"
-#include "essgraph/base/status.h"
 
 namespace essgraph {
 

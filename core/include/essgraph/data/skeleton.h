@@ -11,14 +11,14 @@
 #include <string>
 #include <vector>
 
-#include "essgraph/data/dataset.h"
 #include "essgraph/base/status.h"
+#include "essgraph/data/dataset.h"
 
 namespace essgraph {
 
 struct Joint {
   std::string name;
-  int parent = -1;                           ///< index into Skeleton::joints, -1 for the root
+  int parent = -1;                                   ///< index into Skeleton::joints, -1 for the root
   Eigen::Vector3d offset = Eigen::Vector3d::Zero();  ///< rest translation from the parent, metres
   /// End-site offset of a leaf joint (zero if none), so that leaf bones have a length.
   Eigen::Vector3d end_site = Eigen::Vector3d::Zero();

@@ -8,10 +8,10 @@
 #include <string>
 #include <vector>
 
+#include "essgraph/base/status.h"
 #include "essgraph/graph/essential_graph.h"
 #include "essgraph/graph/graph_stats.h"
 #include "essgraph/graph/transitions.h"
-#include "essgraph/base/status.h"
 
 namespace essgraph {
 
@@ -40,10 +40,10 @@ struct BuiltGraph {
   GraphParams params;
   std::vector<std::uint32_t> clip_frames;
   EssentialGraph graph;
-  std::vector<EdgeDetail> details;                  ///< parallel to graph.edges
-  std::vector<std::array<std::uint8_t, 2>> warp;    ///< see "WARP" above
-  GraphStats stats;                                 ///< of the essential graph
-  GraphStats baseline;                              ///< of the motion-graph baseline on the same costs
+  std::vector<EdgeDetail> details;                ///< parallel to graph.edges
+  std::vector<std::array<std::uint8_t, 2>> warp;  ///< see "WARP" above
+  GraphStats stats;                               ///< of the essential graph
+  GraphStats baseline;                            ///< of the motion-graph baseline on the same costs
   /// Over ordered pairs the baseline connects: how many, and the mean of baseline cost / essential cost
   /// (>= 1: the essential graph holds the true shortest paths).
   std::uint64_t baseline_common_pairs = 0;

@@ -48,12 +48,12 @@ inline constexpr std::uint32_t kNoNode = 0xffffffffu;
 
 struct EssentialGraph {
   std::uint32_t n = 0;
-  std::vector<GraphEdge> edges;        ///< sorted by (u, v)
+  std::vector<GraphEdge> edges;          ///< sorted by (u, v)
   std::vector<std::uint32_t> out_begin;  ///< n + 1 offsets into edges (CSR by source)
-  SquareMatrix dist;                   ///< all-pairs shortest distances; +inf if unreachable; 0 on the diagonal
-  std::vector<std::uint32_t> next;     ///< n * n: first hop of a shortest u -> v path; kNoNode if none / u == v
+  SquareMatrix dist;                     ///< all-pairs shortest distances; +inf if unreachable; 0 on the diagonal
+  std::vector<std::uint32_t> next;       ///< n * n: first hop of a shortest u -> v path; kNoNode if none / u == v
   ApspMethod method_used = ApspMethod::kAuto;
-  double estimated_fraction = -1;      ///< kAuto's sampled estimate of edges / N^2 (-1: not estimated)
+  double estimated_fraction = -1;  ///< kAuto's sampled estimate of edges / N^2 (-1: not estimated)
   double build_seconds = 0;
 
   std::uint32_t next_hop(std::uint32_t u, std::uint32_t v) const { return next[std::size_t(u) * n + v]; }

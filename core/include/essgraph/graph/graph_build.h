@@ -7,10 +7,10 @@
 #include <functional>
 #include <string>
 
+#include "essgraph/base/status.h"
 #include "essgraph/data/dataset.h"
 #include "essgraph/graph/built_graph.h"
 #include "essgraph/graph/graph_stats.h"
-#include "essgraph/base/status.h"
 
 namespace essgraph {
 

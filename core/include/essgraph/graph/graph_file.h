@@ -19,8 +19,8 @@
 #include <string>
 #include <vector>
 
-#include "essgraph/graph/built_graph.h"
 #include "essgraph/base/status.h"
+#include "essgraph/graph/built_graph.h"
 
 namespace essgraph {
 

@@ -14,14 +14,14 @@ namespace essgraph {
 struct GraphStats {
   std::uint32_t nodes = 0;
   std::uint64_t edges = 0;
-  double edge_fraction = 0;        ///< edges / N^2
-  double edges_per_node = 0;       ///< s / N
+  double edge_fraction = 0;   ///< edges / N^2
+  double edges_per_node = 0;  ///< s / N
   std::uint64_t original_edges = 0, transition_edges = 0;
-  double reachable_fraction = 0;   ///< ordered pairs (u != v) with a path / (N (N-1))
-  double mean_path_cost = 0;       ///< over reachable ordered pairs
+  double reachable_fraction = 0;  ///< ordered pairs (u != v) with a path / (N (N-1))
+  double mean_path_cost = 0;      ///< over reachable ordered pairs
   double max_path_cost = 0;
-  std::uint32_t scc_count = 0;     ///< strongly connected components
-  std::uint32_t largest_scc = 0;   ///< nodes in the largest one
+  std::uint32_t scc_count = 0;    ///< strongly connected components
+  std::uint32_t largest_scc = 0;  ///< nodes in the largest one
   double build_seconds = 0;
 };
 
@@ -47,14 +47,15 @@ struct MotionGraphOptions {
 };
 
 struct MotionGraph {
-  std::vector<GraphEdge> edges;       ///< original edges + selected transitions, inside the largest SCC
-  std::vector<std::uint32_t> nodes;   ///< the nodes kept (largest SCC), ascending
-  float threshold = 0;                ///< the cost threshold the quantile gave
-  double quantile = 0;                ///< the quantile used
-  SquareMatrix dist;                  ///< all-pairs distances on `edges` (n x n over all frames)
+  std::vector<GraphEdge> edges;      ///< original edges + selected transitions, inside the largest SCC
+  std::vector<std::uint32_t> nodes;  ///< the nodes kept (largest SCC), ascending
+  float threshold = 0;               ///< the cost threshold the quantile gave
+  double quantile = 0;               ///< the quantile used
+  SquareMatrix dist;                 ///< all-pairs distances on `edges` (n x n over all frames)
   GraphStats stats;
 };
 
-MotionGraph BuildMotionGraph(const TransitionCosts& costs, const FrameLayout& layout, const MotionGraphOptions& opt = {});
+MotionGraph BuildMotionGraph(const TransitionCosts& costs, const FrameLayout& layout,
+                             const MotionGraphOptions& opt = {});
 
 }  // namespace essgraph

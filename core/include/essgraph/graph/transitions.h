@@ -20,8 +20,8 @@
 #include <limits>
 #include <vector>
 
-#include "essgraph/data/dataset.h"
 #include "essgraph/base/status.h"
+#include "essgraph/data/dataset.h"
 
 namespace essgraph {
 
@@ -57,8 +57,8 @@ struct TransitionOptions {
   /// Cost per frame of duration, in units of the pose distance. See docs/graph.md for how the default
   /// was chosen; it is relative, so callers normally scale it by the dataset's typical distance.
   double alpha = 0.0;
-  int threads = 0;  ///< 0: all hardware threads
-  ProgressFn progress;                      ///< called from one thread, at most every ~0.5 s
+  int threads = 0;                            ///< 0: all hardware threads
+  ProgressFn progress;                        ///< called from one thread, at most every ~0.5 s
   const std::atomic<bool>* cancel = nullptr;  ///< checked per source row
 };
 
@@ -67,10 +67,10 @@ enum class EdgeKind : std::uint8_t { kNone = 0, kOriginal = 1, kTransition = 2 }
 
 /// E(u, v) for every ordered pair, plus the argmin segment lengths (0, 0 for original edges).
 struct TransitionCosts {
-  SquareMatrix cost;                  ///< E(u, v); +inf where no edge is possible
-  std::vector<std::uint8_t> l_src;    ///< n * n: l_i of the best transition (0: original or none)
-  std::vector<std::uint8_t> l_dst;    ///< n * n: l_j
-  std::vector<EdgeKind> kind;         ///< n * n
+  SquareMatrix cost;                ///< E(u, v); +inf where no edge is possible
+  std::vector<std::uint8_t> l_src;  ///< n * n: l_i of the best transition (0: original or none)
+  std::vector<std::uint8_t> l_dst;  ///< n * n: l_j
+  std::vector<EdgeKind> kind;       ///< n * n
   double alpha = 0;
   std::uint32_t l_min = 0, l_max = 0;
   EdgeKind kind_of(std::uint32_t u, std::uint32_t v) const { return kind[std::size_t(u) * cost.n + v]; }

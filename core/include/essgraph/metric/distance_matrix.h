@@ -27,9 +27,9 @@
 #include <span>
 #include <vector>
 
+#include "essgraph/base/status.h"
 #include "essgraph/data/dataset.h"
 #include "essgraph/util/ids.h"
-#include "essgraph/base/status.h"
 
 namespace essgraph {
 
@@ -96,7 +96,7 @@ struct DistanceMatrixStats {
   std::uint32_t block_frames = 1;  ///< B of the blocked mode (1 when all features are resident)
   std::size_t feature_bytes = 0;   ///< peak bytes of features held (all frames, or 2 B per thread)
   std::size_t matrix_bytes = 0;
-  double feature_seconds = 0;      ///< resident mode: the up-front feature pass
+  double feature_seconds = 0;  ///< resident mode: the up-front feature pass
   double total_seconds = 0;
 };
 

@@ -120,7 +120,9 @@ struct RigidAlignment {
 
   /// R_y(yaw), see the header comment for the sign convention.
   Eigen::Matrix3d rotation() const;
-  Eigen::Vector3d apply(const Eigen::Vector3d& p) const { return rotation() * p + Eigen::Vector3d(translation.x(), 0, translation.y()); }
+  Eigen::Vector3d apply(const Eigen::Vector3d& p) const {
+    return rotation() * p + Eigen::Vector3d(translation.x(), 0, translation.y());
+  }
   /// The motion taking a onto b (yaw -> -yaw, translation -> -R_y(-yaw) t).
   RigidAlignment inverse() const;
 };

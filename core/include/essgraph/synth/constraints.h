@@ -42,8 +42,8 @@ struct PathConstraint {
 };
 
 struct PoseTarget {
-  long long frame = -1;      ///< global frame id, or -1 when `mesh` names a file to match
-  std::string mesh;          ///< OBJ/PLY/OFF of the same topology, matched to its nearest frame
+  long long frame = -1;  ///< global frame id, or -1 when `mesh` names a file to match
+  std::string mesh;      ///< OBJ/PLY/OFF of the same topology, matched to its nearest frame
   double time_s = 0;
 };
 

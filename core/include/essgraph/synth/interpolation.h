@@ -62,10 +62,10 @@
 #include <span>
 #include <vector>
 
+#include "essgraph/base/status.h"
 #include "essgraph/data/dataset.h"
 #include "essgraph/metric/pose_distance.h"
 #include "essgraph/synth/poisson.h"
-#include "essgraph/base/status.h"
 
 namespace essgraph {
 
@@ -153,8 +153,7 @@ void InterpolateTriangleEdges(const InterpolationContext& context, const FrameVi
 /// Reference implementation of the same: 3x3 frames, T = R_y F_b F_a^-1, polar by JacobiSVD, log R by
 /// angle-axis, S^lambda by SelfAdjointEigenSolver. For tests and benchmarks (7-8x slower).
 void InterpolateTriangleEdgesReference(const Topology& topology, const FrameView& a, const FrameView& b,
-                                       const RigidAlignment& alignment, double lambda,
-                                       std::vector<TriangleEdges>& out);
+                                       const RigidAlignment& alignment, double lambda, std::vector<TriangleEdges>& out);
 
 // ---- Measures used to compare the two methods ----
 

@@ -11,24 +11,24 @@
 #include <cstdint>
 #include <memory>
 
+#include "essgraph/base/status.h"
 #include "essgraph/data/dataset.h"
 #include "essgraph/graph/built_graph.h"
 #include "essgraph/synth/interpolation.h"
-#include "essgraph/base/status.h"
 #include "essgraph/synth/synthesis.h"
 
 namespace essgraph {
 
 /// One output frame: world positions and where it came from.
 struct StreamFrame {
-  std::uint32_t index = 0;      ///< 0 .. plan.frames - 1
-  FramePositions positions;     ///< #V x 3, metres, world
-  std::uint32_t source = 0;     ///< the dataset frame shown (target frame for transitions)
-  bool blended = false;         ///< part of a transition
+  std::uint32_t index = 0;   ///< 0 .. plan.frames - 1
+  FramePositions positions;  ///< #V x 3, metres, world
+  std::uint32_t source = 0;  ///< the dataset frame shown (target frame for transitions)
+  bool blended = false;      ///< part of a transition
   double blend_weight = 0;
-  FloorMotion placement;        ///< floor motion applied to the (target) frame's clip coordinates
-  long long edge = -1;          ///< blended frames: the graph edge of the transition
-  std::uint32_t step = 0;       ///< blended frames: t in 1..L
+  FloorMotion placement;   ///< floor motion applied to the (target) frame's clip coordinates
+  long long edge = -1;     ///< blended frames: the graph edge of the transition
+  std::uint32_t step = 0;  ///< blended frames: t in 1..L
 };
 
 struct StreamOptions {
@@ -73,10 +73,10 @@ class MotionStream {
   Plan plan_;
   StreamOptions opt_;
   std::uint32_t next_index_ = 0;
-  std::size_t step_ = 0;        ///< current step (for frames after the start frame)
-  std::uint32_t in_step_ = 0;   ///< frames of the current step already output
-  FloorMotion w_;               ///< placement of the current clip
-  std::vector<WarpStep> warp_;  ///< warp of the current transition step
+  std::size_t step_ = 0;                     ///< current step (for frames after the start frame)
+  std::uint32_t in_step_ = 0;                ///< frames of the current step already output
+  FloorMotion w_;                            ///< placement of the current clip
+  std::vector<WarpStep> warp_;               ///< warp of the current transition step
   std::vector<PositionConstraint> anchors_;  ///< plant_feet: the pinned foot of the current transition
   void Anchor(const FloorMotion& target);
 };

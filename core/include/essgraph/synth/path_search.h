@@ -2,12 +2,12 @@
 // the essential graph, with the exact all-pairs distances as lower bounds.
 #pragma once
 
+#include "essgraph/base/status.h"
 #include "essgraph/data/dataset.h"
 #include "essgraph/graph/built_graph.h"
 #include "essgraph/synth/constraints.h"
 #include "essgraph/synth/plan.h"
 #include "essgraph/synth/synthesis_index.h"
-#include "essgraph/base/status.h"
 
 namespace essgraph {
 

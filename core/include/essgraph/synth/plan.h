@@ -21,15 +21,15 @@ enum class StepKind : std::uint8_t { kOriginal = 1, kTransition = 2 };
 struct PlanStep {
   StepKind kind = StepKind::kOriginal;
   std::uint32_t from = 0, to = 0;
-  long long edge = -1;      ///< index into graph.edges for transitions
-  std::uint32_t frames = 1; ///< frames this step outputs (1 for original steps, L for transitions)
+  long long edge = -1;       ///< index into graph.edges for transitions
+  std::uint32_t frames = 1;  ///< frames this step outputs (1 for original steps, L for transitions)
 };
 
 /// A contiguous part of a plan for reports: a run of original frames or one transition.
 struct PlanSegment {
   StepKind kind = StepKind::kOriginal;
   std::string clip;
-  std::string label;           ///< the clip's first label (target clip's for transitions)
+  std::string label;              ///< the clip's first label (target clip's for transitions)
   std::uint32_t first_frame = 0;  ///< global frame id where it starts (source frame u for transitions)
   std::uint32_t last_frame = 0;   ///< global frame id where it ends (v for transitions)
   std::uint32_t frames = 0;       ///< frames output
@@ -37,12 +37,12 @@ struct PlanSegment {
 };
 
 struct Plan {
-  std::uint32_t start = 0;          ///< first frame (output as frame 0)
-  FloorMotion start_motion;         ///< placement of the start frame's clip
+  std::uint32_t start = 0;   ///< first frame (output as frame 0)
+  FloorMotion start_motion;  ///< placement of the start frame's clip
   std::vector<PlanStep> steps;
-  std::uint32_t frames = 0;         ///< total output frames (1 + sum of step frames)
-  double cost = 0;                  ///< realism: sum of edge costs E, in units of the distance scale
-  double cost_absolute = 0;         ///< the same in pose-distance units
+  std::uint32_t frames = 0;  ///< total output frames (1 + sum of step frames)
+  double cost = 0;           ///< realism: sum of edge costs E, in units of the distance scale
+  double cost_absolute = 0;  ///< the same in pose-distance units
   /// Distance of each frame's root to the path polyline (within 2 m of arc length of the plan's own
   /// travelled distance, so a path that crosses itself is measured against the right part).
   double path_error_mean_m = 0, path_error_max_m = 0;
@@ -50,18 +50,18 @@ struct Plan {
   /// cut short (an acyclic clip's end, the frame cap) has its deviation measured over what it did.
   double path_remaining_m = 0;
   std::uint32_t label_mismatch_frames = 0;
-  double timing_error_max_frames = 0;   ///< pose constraints: worst |arrival - requested|
+  double timing_error_max_frames = 0;       ///< pose constraints: worst |arrival - requested|
   std::vector<double> timing_error_frames;  ///< per pose target
-  bool optimal = false;             ///< the search finished within its budget (see docs/synthesis.md)
+  bool optimal = false;                     ///< the search finished within its budget (see docs/synthesis.md)
   double search_ms = 0;
   std::uint64_t expansions = 0;
-  std::uint64_t work = 0;           ///< path search: frames scored (SearchOptions::max_work's unit)
+  std::uint64_t work = 0;  ///< path search: frames scored (SearchOptions::max_work's unit)
   std::vector<PlanSegment> segments;
   std::vector<Eigen::Vector2d> requested;  ///< path points (for pictures), empty for pose plans
 };
 
 struct SearchOptions {
-  double budget_ms = 2000;        ///< wall-clock budget for the whole search
+  double budget_ms = 2000;  ///< wall-clock budget for the whole search
   /// Path search: a work budget, in search-node expansions (0: none). Unlike the wall clock it does
   /// not depend on the machine or its load, so the same request gives the same plan everywhere; with
   /// both set, whichever ends first ends the search. Pose plans are exact and ignore it.
@@ -76,14 +76,14 @@ struct SearchOptions {
   std::uint32_t run_frames = 12;      ///< path search: original frames played between decisions
   /// Path search: children kept per decision, best first by cost + lower bound (0: all, exhaustive).
   std::size_t max_children = 5;
-  double w_path = 3.0;            ///< per frame, per metre of deviation from the path
-  double w_heading = 0.5;         ///< per frame, times (1 - cos) of the angle to the path's direction
-  double w_time = 0.02;           ///< per frame: shorter plans are better
+  double w_path = 3.0;     ///< per frame, per metre of deviation from the path
+  double w_heading = 0.5;  ///< per frame, times (1 - cos) of the angle to the path's direction
+  double w_time = 0.02;    ///< per frame: shorter plans are better
   /// Per frame, per metre the plan is behind a schedule that advances at the requested behaviour's
   /// natural speed (its clips' mean speed, or speed_mps): stopping is not a way to follow a path.
   double w_lag = 1.0;
-  double w_label = 1.0;           ///< per frame of the wrong behaviour
-  double w_speed = 0.3;           ///< per frame, per m/s off the target speed
+  double w_label = 1.0;  ///< per frame of the wrong behaviour
+  double w_speed = 0.3;  ///< per frame, per m/s off the target speed
   /// Per transition, on top of its realism cost E(u, v): fewer, longer runs of original frames (E of
   /// the transitions plans take is often 0.2-0.5 here, less than a few frames of deviation).
   double w_transition = 0.5;

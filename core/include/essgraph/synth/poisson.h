@@ -58,8 +58,8 @@
 #include <span>
 #include <vector>
 
-#include "essgraph/data/dataset.h"
 #include "essgraph/base/status.h"
+#include "essgraph/data/dataset.h"
 
 namespace essgraph {
 
@@ -146,7 +146,7 @@ class PoissonSolver {
   std::vector<std::uint32_t> component_pin_;  ///< lowest vertex of each component
   std::uint32_t num_components_ = 0;
   Eigen::SparseMatrix<double> laplacian_;
-  std::vector<int> ordering_;  ///< fill-reducing order: row of vertex v in every factorisation
+  std::vector<int> ordering_;                  ///< fill-reducing order: row of vertex v in every factorisation
   std::shared_ptr<const Factorization> base_;  ///< unconstrained (all components pinned)
   std::unique_ptr<Cache> cache_;
 };

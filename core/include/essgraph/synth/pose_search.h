@@ -1,12 +1,12 @@
 // Reaching poses at given times (METHOD section 6): an exact dynamic programme over (frame, time).
 #pragma once
 
+#include "essgraph/base/status.h"
 #include "essgraph/data/dataset.h"
 #include "essgraph/graph/built_graph.h"
 #include "essgraph/synth/constraints.h"
 #include "essgraph/synth/plan.h"
 #include "essgraph/synth/synthesis_index.h"
-#include "essgraph/base/status.h"
 
 namespace essgraph {
 

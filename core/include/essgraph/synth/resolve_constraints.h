@@ -5,9 +5,9 @@
 
 #include <string>
 
+#include "essgraph/base/status.h"
 #include "essgraph/data/dataset.h"
 #include "essgraph/synth/constraints.h"
-#include "essgraph/base/status.h"
 
 namespace essgraph {
 

@@ -12,9 +12,9 @@
 #include <string>
 #include <vector>
 
+#include "essgraph/base/status.h"
 #include "essgraph/data/dataset.h"
 #include "essgraph/graph/built_graph.h"
-#include "essgraph/base/status.h"
 
 namespace essgraph {
 
@@ -23,7 +23,9 @@ struct FloorMotion {
   double c = 1, s = 0;  ///< cos and sin of the yaw
   Eigen::Vector2d t = Eigen::Vector2d::Zero();
   static FloorMotion FromYaw(double yaw, const Eigen::Vector2d& t);
-  Eigen::Vector2d apply(const Eigen::Vector2d& p) const { return {c * p.x() + s * p.y() + t.x(), -s * p.x() + c * p.y() + t.y()}; }
+  Eigen::Vector2d apply(const Eigen::Vector2d& p) const {
+    return {c * p.x() + s * p.y() + t.x(), -s * p.x() + c * p.y() + t.y()};
+  }
   Eigen::Vector2d rotate(const Eigen::Vector2d& p) const { return {c * p.x() + s * p.y(), -s * p.x() + c * p.y()}; }
   FloorMotion then(const FloorMotion& inner) const;  ///< this ∘ inner
   double yaw() const;
@@ -43,16 +45,16 @@ inline constexpr std::uint32_t kLookAheadSteps = 6, kLookAheadStride = 5;
 inline constexpr double kMovingSpeed = 0.2;
 
 struct SynthesisIndex {
-/// Precomputed per dataset + graph: roots, junction alignments, label lower bounds.
+  /// Precomputed per dataset + graph: roots, junction alignments, label lower bounds.
   std::uint32_t n = 0;
-  std::vector<Eigen::Vector2d> root;       ///< per frame: centroid on the floor (clip coordinates)
-  std::vector<double> root_height;         ///< per frame: centroid height
-  std::vector<Eigen::Vector2d> velocity;   ///< per frame: root velocity in m/frame (clip coordinates)
+  std::vector<Eigen::Vector2d> root;      ///< per frame: centroid on the floor (clip coordinates)
+  std::vector<double> root_height;        ///< per frame: centroid height
+  std::vector<Eigen::Vector2d> velocity;  ///< per frame: root velocity in m/frame (clip coordinates)
   std::vector<std::uint32_t> clip_of;
-  std::vector<std::uint32_t> successor;    ///< original successor of each frame (kNoNode at an acyclic end)
-  std::vector<FloorMotion> successor_motion;  ///< placement change along that original edge (wraps only)
-  std::vector<FloorMotion> edge_motion;    ///< per graph edge: placement of the target clip (transitions)
-  std::vector<std::string> labels;         ///< every label of the dataset
+  std::vector<std::uint32_t> successor;           ///< original successor of each frame (kNoNode at an acyclic end)
+  std::vector<FloorMotion> successor_motion;      ///< placement change along that original edge (wraps only)
+  std::vector<FloorMotion> edge_motion;           ///< per graph edge: placement of the target clip (transitions)
+  std::vector<std::string> labels;                ///< every label of the dataset
   std::vector<std::vector<bool>> clip_has_label;  ///< [label][clip]
   /// [label][frame]: min over frames g with the label of dist(frame, g) / distance_scale (0 if the
   /// frame has it): an exact lower bound on the realism cost of getting there.
@@ -60,7 +62,7 @@ struct SynthesisIndex {
   /// [frame]: vertices planted on the floor (within kContactHeight of the clip's floor and moving
   /// less than kContactSpeed horizontally), sorted.
   std::vector<std::vector<std::uint32_t>> contacts;
-  double max_speed = 0;      ///< m per frame, over all frames
+  double max_speed = 0;             ///< m per frame, over all frames
   std::vector<double> label_speed;  ///< [label]: mean root speed of its clips, m per frame
   double fps = 30;
   double distance_scale = 1;

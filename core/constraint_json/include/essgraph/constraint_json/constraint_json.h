@@ -26,14 +26,14 @@ inline constexpr double kMaxDurationS = 3600.0;
 
 struct Behaviour {
   std::string label;
-  double from_m = 0;            ///< arc-length interval along the path, metres
-  std::optional<double> to_m;   ///< absent: the path's end, as the caller measures its length
+  double from_m = 0;           ///< arc-length interval along the path, metres
+  std::optional<double> to_m;  ///< absent: the path's end, as the caller measures its length
 };
 
 struct Path {
   std::vector<std::array<double, 3>> points;  ///< x, y, z in metres, Y up
-  std::vector<Behaviour> behaviours;           ///< may be empty: any behaviour
-  std::optional<double> speed_mps;             ///< absent: free
+  std::vector<Behaviour> behaviours;          ///< may be empty: any behaviour
+  std::optional<double> speed_mps;            ///< absent: free
 };
 
 struct Pose {
@@ -43,8 +43,8 @@ struct Pose {
 };
 
 struct Poses {
-  std::vector<Pose> poses;             ///< in increasing time
-  std::optional<double> tolerance_s;   ///< absent: the default of whoever plans (0.1 s)
+  std::vector<Pose> poses;            ///< in increasing time
+  std::optional<double> tolerance_s;  ///< absent: the default of whoever plans (0.1 s)
 };
 
 /// Horizontal arc length of the points (x, z), the length the limits and the messages use.
