@@ -8,17 +8,15 @@ cd "$root"
 command -v clang-format >/dev/null || { echo "format: clang-format not found (scripts/setup.sh installs it)" >&2; exit 1; }
 mapfile -t files < <(git ls-files '*.cpp' '*.h' '*.cc' '*.inc')
 if [ "${1:-}" = "--check" ]; then
-  bad=()
-  for f in "${files[@]}"; do
-    clang-format --dry-run -Werror "$f" >/dev/null 2>&1 || bad+=("$f")
-  done
-  if [ ${#bad[@]} -gt 0 ]; then
-    printf 'format: %d of %d files differ from clang-format (run scripts/format.sh):\n' "${#bad[@]}" "${#files[@]}" >&2
-    printf '  %s\n' "${bad[@]}" >&2
-    exit 1
+  # One clang-format process for every file; it names each file that differs (file:line:col: error: ...).
+  if report=$(clang-format --dry-run -Werror "${files[@]}" 2>&1); then
+    echo "format: ${#files[@]} files match clang-format"
+    exit 0
   fi
-  echo "format: ${#files[@]} files match clang-format"
-  exit 0
+  mapfile -t bad < <(printf '%s\n' "$report" | grep -oE '^[^:]+:[0-9]+:[0-9]+: error' | cut -d: -f1 | sort -u)
+  printf 'format: %d of %d files differ from clang-format (run scripts/format.sh):\n' "${#bad[@]}" "${#files[@]}" >&2
+  printf '  %s\n' "${bad[@]}" >&2
+  exit 1
 fi
 clang-format -i "${files[@]}"
 echo "format: ${#files[@]} files formatted"

@@ -10,6 +10,7 @@
 #include "essgraph/data/mesh_io.h"
 #include "essgraph/metric/pose_distance.h"
 #include "essgraph/synth/constraints.h"
+#include "essgraph/synth/resolve_constraints.h"
 
 namespace essgraph::server {
 
@@ -183,17 +184,9 @@ StatusOr<PoseConstraint> PosesFromProto(const v1::PoseConstraint& p, const Datas
       std::error_code ec;
       std::filesystem::remove(tmp, ec);
       if (!mesh.ok()) return InvalidArgumentError(w + ".mesh (" + t.mesh().name() + "): " + mesh.status().message());
-      if (mesh->positions.rows() != ds.num_vertices() ||
-          !(TriangulateFaces(mesh->faces, static_cast<std::uint32_t>(mesh->positions.rows())) == ds.topology))
-        return InvalidArgumentError(w + ".mesh does not have the dataset's topology");
-      if (features.empty())
-        for (std::uint32_t f = 0; f < n; ++f)
-          features.push_back(ComputePoseFeatures(ds.topology, ds.frame(FrameId(f))));
-      const PoseFeatures q =
-          ComputePoseFeatures(ds.topology, FrameView(mesh->positions.data(), mesh->positions.rows(), 3));
-      double best = 1e300;
-      for (std::uint32_t f = 0; f < n; ++f)
-        if (const double d = PoseDistance(q, features[f]); d < best) best = d, pt.frame = f;
+      StatusOr<std::uint32_t> nearest = NearestFrame(ds, *mesh, features);
+      if (!nearest.ok()) return nearest.status().WithContext(w + ".mesh");
+      pt.frame = *nearest;
     } else if (t.target_case() == v1::PoseTarget::kFrame) {
       if (t.frame() < 0 || t.frame() >= n)
         return InvalidArgumentError(w + ".frame " + std::to_string(t.frame()) + " out of range (dataset has " +

@@ -277,7 +277,7 @@ TEST(Builtin, FramesAreTheSkinnedMotion) {
   EXPECT_LT((out - FramePositions(stored)).cwiseAbs().maxCoeff(), 1e-6);
 }
 
-TEST(Builtin, DeterministicAndFast) {
+TEST(Builtin, Deterministic) {
   const auto t0 = std::chrono::steady_clock::now();
   StatusOr<BuiltinCharacter> a = MakeBuiltinCharacter();
   const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
@@ -296,10 +296,8 @@ TEST(Builtin, DeterministicAndFast) {
   EXPECT_EQ(std::memcmp(a->dataset.clips[0].positions.data(), BuiltinDataset().clips[0].positions.data(),
                         a->dataset.clips[0].positions.size() * sizeof(float)),
             0);
+  // Informational only: speed is measured by benchmarks, never asserted in a test.
   std::printf("  built-in character built in %.0f ms (%u frames)\n", ms, a->dataset.num_frames());
-#ifdef NDEBUG
-  EXPECT_LT(ms, 1500.0);
-#endif
 }
 
 }  // namespace

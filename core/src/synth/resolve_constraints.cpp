@@ -4,9 +4,6 @@
 #include <limits>
 #include <set>
 
-#include "essgraph/data/mesh_io.h"
-#include "essgraph/metric/pose_distance.h"
-
 namespace essgraph {
 
 Status ValidatePath(const PathConstraint& path, const Dataset& ds) {
@@ -37,21 +34,31 @@ Status ResolvePoses(PoseConstraint& poses, const Dataset& ds, const std::string&
     std::filesystem::path file = t.mesh;
     if (file.is_relative()) file = std::filesystem::path(base_dir) / file;
     ESSGRAPH_ASSIGN_OR_RETURN(MeshFile mesh, ReadMeshFile(file));
-    if (mesh.positions.rows() != ds.num_vertices() ||
-        !(TriangulateFaces(mesh.faces, static_cast<std::uint32_t>(mesh.positions.rows())) == ds.topology))
-      return InvalidArgumentError(w + ".mesh " + file.string() + " does not have the dataset's topology (" +
-                                  std::to_string(ds.num_vertices()) + " vertices, same faces)");
-    if (frame_features.empty())
-      for (std::uint32_t f = 0; f < n; ++f)
-        frame_features.push_back(ComputePoseFeatures(ds.topology, ds.frame(FrameId(f))));
-    const PoseFeatures q = ComputePoseFeatures(ds.topology, FrameView(mesh.positions.data(), mesh.positions.rows(), 3));
-    double best = std::numeric_limits<double>::infinity();
-    for (std::uint32_t f = 0; f < n; ++f) {
-      const double d = PoseDistance(q, frame_features[f]);
-      if (d < best) best = d, t.frame = f;
-    }
+    StatusOr<std::uint32_t> nearest = NearestFrame(ds, mesh, frame_features);
+    if (!nearest.ok()) return nearest.status().WithContext(w + ".mesh " + file.string());
+    t.frame = *nearest;
   }
   return Status::Ok();
+}
+
+StatusOr<std::uint32_t> NearestFrame(const Dataset& ds, const MeshFile& mesh,
+                                     std::vector<PoseFeatures>& frame_features) {
+  if (mesh.positions.rows() != ds.num_vertices() ||
+      !(TriangulateFaces(mesh.faces, static_cast<std::uint32_t>(mesh.positions.rows())) == ds.topology))
+    return InvalidArgumentError("does not have the dataset's topology (" + std::to_string(ds.num_vertices()) +
+                                " vertices, same faces)");
+  const std::uint32_t n = ds.num_frames();
+  if (frame_features.empty())
+    for (std::uint32_t f = 0; f < n; ++f)
+      frame_features.push_back(ComputePoseFeatures(ds.topology, ds.frame(FrameId(f))));
+  const PoseFeatures q = ComputePoseFeatures(ds.topology, FrameView(mesh.positions.data(), mesh.positions.rows(), 3));
+  double best = std::numeric_limits<double>::infinity();
+  std::uint32_t frame = 0;
+  for (std::uint32_t f = 0; f < n; ++f) {
+    const double d = PoseDistance(q, frame_features[f]);
+    if (d < best) best = d, frame = f;
+  }
+  return frame;
 }
 
 }  // namespace essgraph
