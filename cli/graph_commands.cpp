@@ -1,4 +1,5 @@
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -11,6 +12,7 @@
 #include "essgraph/data/dataset_file.h"
 #include "essgraph/graph/graph_file.h"
 #include "essgraph/graph/graph_load.h"
+#include "essgraph/graph/verify_graph.h"
 #include "essgraph/util/file_util.h"
 
 namespace essgraph::cli {
@@ -41,7 +43,22 @@ json GraphJson(const BuiltGraph& g) {
           {"essential", StatsJson(g.stats)},
           {"baseline", StatsJson(g.baseline)},
           {"baseline_comparison", {{"common_pairs", g.baseline_common_pairs}, {"cost_ratio", g.baseline_cost_ratio}}},
-          {"clip_frames", g.clip_frames}};
+          {"clip_frames", g.clip_frames},
+          {"unreachable_pairs", UnreachablePairs(g.graph.dist)},
+          {"mean_path_cost", g.stats.mean_path_cost},
+          {"max_path_cost", g.stats.max_path_cost},
+          {"essential_mean_path_cost_same_pairs",
+           g.baseline_essential_mean_cost < 0 ? json(nullptr) : json(g.baseline_essential_mean_cost)}};
+}
+
+json MismatchJson(const DistanceMismatch& m) {
+  // +inf (unreachable) is written as null.
+  auto value = [](double d) { return std::isinf(d) ? json(nullptr) : json(d); };
+  return {{"u", m.u},
+          {"v", m.v},
+          {"reference", value(m.reference)},
+          {"stored", value(m.stored)},
+          {"essential", value(m.essential)}};
 }
 
 void PrintStatsRow(const char* name, const GraphStats& s) {
@@ -141,6 +158,15 @@ std::string GraphSvg(const BuiltGraph& g) {
 }
 
 }  // namespace
+
+Status LoadGraphWithDataset(const std::string& file, const std::string& dataset, const LoadOptions& load, Dataset& ds,
+                            BuiltGraph& g) {
+  ESSGRAPH_ASSIGN_OR_RETURN(g, ReadGraphFile(file));
+  const std::string spec = dataset.empty() ? g.dataset_source : dataset;
+  if (spec.empty()) return InvalidArgumentError(file + " does not say which dataset it was built from: pass --dataset");
+  ESSGRAPH_ASSIGN_OR_RETURN(ds, LoadDataset(spec, load));
+  return CheckGraphMatchesDataset(g, ds, g.params).WithContext(file);
+}
 
 std::string DatasetSourceSpec(const std::string& spec) {
   if (spec == "builtin") return spec;
@@ -294,6 +320,68 @@ void RegisterGraphCommands(CLI::App& app) {
         if (!st.ok()) return Fail(st);
         if (!*as_json) std::printf("wrote %s\n", svg->c_str());
       }
+    });
+  }
+  {
+    auto file = std::make_shared<std::string>();
+    auto dataset = std::make_shared<std::string>();
+    auto load = std::make_shared<LoadOptions>();
+    auto opt = std::make_shared<VerifyGraphOptions>();
+    auto as_json = std::make_shared<bool>(false);
+    CLI::App* cmd = graph->add_subcommand(
+        "verify",
+        "check a graph file independently: every all-pairs shortest distance of the complete digraph, recomputed "
+        "from the dataset, must equal the stored one and the one over the essential edges; exit code 1 if not");
+    cmd->add_option("FILE", *file, "graph file (.esg)")->required();
+    cmd->add_option("--dataset", *dataset, "load this dataset instead of the one the graph file names");
+    AddLoadOptions(cmd, *load);
+    cmd->add_option("--threads", opt->threads, "worker threads (default: all cores)");
+    cmd->add_flag("--json", *as_json, "print JSON");
+    cmd->callback([=] {
+      const auto t0 = std::chrono::steady_clock::now();
+      Dataset ds;
+      BuiltGraph g;
+      if (Status st = LoadGraphWithDataset(*file, *dataset, *load, ds, g); !st.ok()) return Fail(st);
+      auto bar = std::make_shared<Progress>("distances");
+      opt->progress = [bar](const std::string& stage, std::uint64_t done, std::uint64_t total, double el) {
+        bar->set_label(stage);
+        bar->update(done, total, el);
+      };
+      auto r = VerifyBuiltGraph(g, ds, *opt);
+      bar->finish();
+      if (!r.ok()) return Fail(r.status());
+      const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      if (*as_json) {
+        json listed = json::array();
+        for (const DistanceMismatch& m : r->listed) listed.push_back(MismatchJson(m));
+        std::cout << json{{"file", *file},
+                          {"dataset", ds.name},
+                          {"nodes", g.graph.n},
+                          {"edges", g.graph.edges.size()},
+                          {"tolerance", opt->tolerance},
+                          {"pairs", r->pairs},
+                          {"mismatches", r->mismatches},
+                          {"max_relative_error", r->max_relative_error},
+                          {"unreachable_pairs", r->unreachable_pairs},
+                          {"first_mismatches", listed},
+                          {"seconds", seconds}}
+                         .dump(2)
+                  << "\n";
+      } else {
+        std::printf("graph %s of dataset %s: N = %u frames, %zu essential edges\n", file->c_str(), ds.name.c_str(),
+                    g.graph.n, g.graph.edges.size());
+        std::printf(
+            "  %llu ordered pairs compared with the complete digraph (%llu unreachable): %llu mismatches, "
+            "max relative error %.3g (tolerance %.0e), %.2f s\n",
+            static_cast<unsigned long long>(r->pairs), static_cast<unsigned long long>(r->unreachable_pairs),
+            static_cast<unsigned long long>(r->mismatches), r->max_relative_error, opt->tolerance, seconds);
+        for (const DistanceMismatch& m : r->listed)
+          std::printf("  %u -> %u: complete digraph %.9g, stored %.9g, over the essential edges %.9g\n", m.u, m.v,
+                      m.reference, m.stored, m.essential);
+      }
+      if (r->mismatches > 0)
+        return Fail(DataLossError(std::to_string(r->mismatches) + " of " + std::to_string(r->pairs) +
+                                  " shortest distances do not match: " + *file + " is not a correct essential graph"));
     });
   }
 }

@@ -38,14 +38,7 @@ struct SynthArgs {
 /// output as graph.esg).
 Status LoadInputs(const SynthArgs& a, Dataset& ds, BuiltGraph& g) {
   const bool is_graph = fs::path(a.source).extension() == ".esg";
-  if (is_graph) {
-    ESSGRAPH_ASSIGN_OR_RETURN(g, ReadGraphFile(a.source));
-    const std::string spec = a.dataset.empty() ? g.dataset_source : a.dataset;
-    if (spec.empty())
-      return InvalidArgumentError(a.source + " does not say which dataset it was built from: pass --dataset");
-    ESSGRAPH_ASSIGN_OR_RETURN(ds, LoadDataset(spec, a.load));
-    return CheckGraphMatchesDataset(g, ds, g.params).WithContext(a.source);
-  }
+  if (is_graph) return LoadGraphWithDataset(a.source, a.dataset, a.load, ds, g);
   ESSGRAPH_ASSIGN_OR_RETURN(ds, LoadDataset(a.source, a.load));
   LoadOrBuildOptions opt;
   opt.dataset_source = DatasetSourceSpec(a.source);

@@ -44,6 +44,7 @@ add_library(essgraph_core STATIC
   src/graph/graph_file.cpp
   src/graph/graph_build.cpp
   src/graph/graph_load.cpp
+  src/graph/verify_graph.cpp
   src/synth/constraints.cpp
   src/synth/resolve_constraints.cpp
   src/synth/synthesis_index.cpp

@@ -24,6 +24,7 @@ add_executable(essgraph_unit_tests
   unit/pose_distance_test.cpp
   unit/distance_matrix_test.cpp
   unit/essential_graph_test.cpp
+  unit/verify_graph_test.cpp
   unit/graph_file_test.cpp
   unit/file_golden_test.cpp
   unit/graph_real_data_test.cpp

@@ -264,5 +264,68 @@ TEST(AcrossProcesses, TwoServersOnOneCacheDirectoryLeaveOneValidGraphPerDatasetA
   EXPECT_EQ(after, 2u);
 }
 
+TEST(AcrossProcesses, GraphVerifyPassesOnTheBuiltinGraphAndFailsOnATamperedCopy) {
+  ASSERT_TRUE(fs::exists(kSeed)) << "the build_builtin_graph fixture did not run: " << kSeed;
+  const fs::path dir = FreshDir("verify");
+  const fs::path log = dir / "commands.log";
+  const proc::Run ok = proc::Shell(kBin.cli + " graph verify " + Quote(kSeed) + " --json", log);
+  ASSERT_EQ(ok.exit_code, 0) << ok.out << " (see " << log << ")";
+  const json r = json::parse(ok.out, nullptr, false);
+  ASSERT_TRUE(r.is_object()) << ok.out;
+  auto g = ReadGraphFile(kSeed);
+  ASSERT_TRUE(g.ok()) << g.status().ToString();
+  const std::uint64_t n = g->graph.n;
+  EXPECT_EQ(r["pairs"], n * (n - 1));
+  EXPECT_EQ(r["mismatches"], 0);
+  EXPECT_LE(r["max_relative_error"].get<double>(), 1e-5);
+  EXPECT_GE(r["seconds"].get<double>(), 0);
+  EXPECT_TRUE(r["first_mismatches"].empty());
+
+  // `graph info --json`: the top-level figures agree with the essential stats and with verify.
+  const proc::Run info = proc::Shell(kBin.cli + " graph info " + Quote(kSeed) + " --json", log);
+  ASSERT_EQ(info.exit_code, 0) << info.out;
+  const json i = json::parse(info.out, nullptr, false);
+  ASSERT_TRUE(i.is_object()) << info.out;
+  EXPECT_EQ(i["unreachable_pairs"], r["unreachable_pairs"]);
+  const double reachable = i["essential"]["reachable_fraction"].get<double>() * double(n * (n - 1));
+  EXPECT_NEAR(reachable + i["unreachable_pairs"].get<double>(), double(n * (n - 1)), 1e-3);
+  EXPECT_EQ(i["mean_path_cost"], i["essential"]["mean_path_cost"]);
+  EXPECT_EQ(i["max_path_cost"], i["essential"]["max_path_cost"]);
+  EXPECT_TRUE(i.contains("essential_mean_path_cost_same_pairs"));
+  // null only in a graph file written before the figure was recorded (the fixture keeps a file it can reuse).
+  if (!i["essential_mean_path_cost_same_pairs"].is_null()) {
+    const double same = i["essential_mean_path_cost_same_pairs"];
+    EXPECT_GT(same, 0);
+    EXPECT_LE(same, i["baseline"]["mean_path_cost"].get<double>());
+    EXPECT_LE(same, i["mean_path_cost"].get<double>() * 1.5);
+  }
+
+  // A copy with one stored distance raised by 1 % and one transition edge removed (the unit tests
+  // show each alone is found; here the command's exit code and listing).
+  BuiltGraph bad = *g;
+  std::uint32_t v0 = 1;
+  while (!(bad.graph.dist(0, v0) < kInfCost)) ++v0;
+  const float altered = bad.graph.dist(0, v0) * 1.01f;
+  bad.graph.dist(0, v0) = altered;
+  std::size_t k = 0;
+  while (bad.details[k].kind != EdgeKind::kTransition) ++k;
+  bad.graph.edges.erase(bad.graph.edges.begin() + static_cast<std::ptrdiff_t>(k));
+  bad.details.erase(bad.details.begin() + static_cast<std::ptrdiff_t>(k));
+  bad.graph.IndexEdges();
+  const fs::path tampered = dir / "tampered.esg";
+  ASSERT_TRUE(WriteGraphFile(bad, tampered).ok());
+  const proc::Run fail = proc::Shell(kBin.cli + " graph verify " + Quote(tampered) + " --json", log);
+  EXPECT_EQ(fail.exit_code, 1) << fail.out;
+  const json f = json::parse(fail.out, nullptr, false);
+  ASSERT_TRUE(f.is_object()) << fail.out;
+  EXPECT_GE(f["mismatches"].get<std::uint64_t>(), 1u);
+  EXPECT_EQ(f["pairs"], r["pairs"]);
+  // Pairs (0, v < v0) are unreachable in all three, so the altered pair is the first mismatch.
+  ASSERT_FALSE(f["first_mismatches"].empty());
+  EXPECT_EQ(f["first_mismatches"][0]["u"], 0);
+  EXPECT_EQ(f["first_mismatches"][0]["v"], v0);
+  EXPECT_EQ(f["first_mismatches"][0]["stored"].get<double>(), double(altered));
+}
+
 }  // namespace
 }  // namespace essgraph

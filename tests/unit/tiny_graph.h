@@ -12,17 +12,29 @@
 
 namespace essgraph::testing {
 
-inline BuiltGraph TinyGraph() {
+/// Two clips of 6 frames, the first cyclic.
+inline FrameLayout TinyLayout() {
   FrameLayout layout;
   layout.clip_first = {0, 6};
   layout.clip_frames = {6, 6};
   layout.clip_cyclic = {true, false};
   for (std::uint32_t f = 0; f < 12; ++f) layout.clip_of.push_back(f / 6);
+  return layout;
+}
+
+/// Pose distances over TinyLayout's frames, chosen by hand.
+inline SquareMatrix TinyDistances() {
   SquareMatrix d(12, 0);
   for (std::uint32_t a = 0; a < 12; ++a)
     for (std::uint32_t b = 0; b < 12; ++b)
       d(a, b) =
           (a / 6 == b / 6) ? 0.5f * std::abs(int(a % 6) - int(b % 6)) : 0.2f + 0.1f * std::abs(int(a % 6) - int(b % 6));
+  return d;
+}
+
+inline BuiltGraph TinyGraph() {
+  const FrameLayout layout = TinyLayout();
+  const SquareMatrix d = TinyDistances();
   TransitionOptions o;
   o.l_min = 2;
   o.l_max = 3;

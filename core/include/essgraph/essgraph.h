@@ -18,6 +18,7 @@
 #include "essgraph/graph/graph_load.h"
 #include "essgraph/graph/graph_stats.h"
 #include "essgraph/graph/transitions.h"
+#include "essgraph/graph/verify_graph.h"
 #include "essgraph/metric/distance_matrix.h"
 #include "essgraph/metric/pose_distance.h"
 #include "essgraph/synth/constraints.h"

@@ -11,6 +11,11 @@ double Since(Clock::time_point t0) { return std::chrono::duration<double>(Clock:
 
 }  // namespace
 
+ProgressFn StageProgress(const StageProgressFn& fn, const char* stage) {
+  if (!fn) return {};
+  return [fn, stage](std::uint64_t done, std::uint64_t total, double el) { fn(stage, done, total, el); };
+}
+
 double MedianDistance(const SquareMatrix& d) {
   std::vector<float> all;
   all.reserve(std::size_t(d.n) * (d.n - (d.n > 0)) / 2);
@@ -33,17 +38,13 @@ StatusOr<BuiltGraph> BuildGraphFromDistances(const SquareMatrix& d, const FrameL
     return InvalidArgumentError("all frames are identical (median pose distance 0): nothing to build a graph from");
   g.params.alpha = g.params.alpha_relative * g.params.distance_scale;
 
-  auto stage = [&](const char* name) -> ProgressFn {
-    if (!opt.progress) return {};
-    return [&opt, name](std::uint64_t done, std::uint64_t total, double el) { opt.progress(name, done, total, el); };
-  };
   const auto t1 = Clock::now();
   TransitionOptions to;
   to.l_min = opt.params.l_min;
   to.l_max = opt.params.l_max;
   to.alpha = g.params.alpha;
   to.threads = opt.threads;
-  to.progress = stage("transitions");
+  to.progress = StageProgress(opt.progress, "transitions");
   to.cancel = opt.cancel;
   ESSGRAPH_ASSIGN_OR_RETURN(TransitionCosts costs, ComputeTransitionCosts(d, layout, to));
   g.transition_seconds = Since(t1);
@@ -51,7 +52,7 @@ StatusOr<BuiltGraph> BuildGraphFromDistances(const SquareMatrix& d, const FrameL
   EssentialGraphOptions eo;
   eo.method = opt.method;
   eo.threads = opt.threads;
-  eo.progress = stage("essential_graph");
+  eo.progress = StageProgress(opt.progress, "essential_graph");
   eo.cancel = opt.cancel;
   ESSGRAPH_ASSIGN_OR_RETURN(g.graph, BuildEssentialGraph(costs.cost, eo));
 
@@ -81,13 +82,15 @@ StatusOr<BuiltGraph> BuildGraphFromDistances(const SquareMatrix& d, const FrameL
     if (opt.progress) opt.progress("baseline", 0, 1, 0);
     const MotionGraph mg = BuildMotionGraph(costs, layout, opt.baseline_options);
     g.baseline = mg.stats;
-    double ratio = 0;
+    double ratio = 0, essential_sum = 0;
     for (std::size_t k = 0; k < mg.dist.v.size(); ++k) {
       if (k / n == k % n || !(mg.dist.v[k] < kInfCost)) continue;
       ++g.baseline_common_pairs;
       ratio += double(mg.dist.v[k]) / g.graph.dist.v[k];
+      essential_sum += g.graph.dist.v[k];
     }
     g.baseline_cost_ratio = g.baseline_common_pairs ? ratio / g.baseline_common_pairs : 0;
+    g.baseline_essential_mean_cost = g.baseline_common_pairs ? essential_sum / g.baseline_common_pairs : 0;
     g.baseline_seconds = Since(t3);
     if (opt.progress) opt.progress("baseline", 1, 1, g.baseline_seconds);
   }

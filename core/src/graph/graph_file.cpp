@@ -48,7 +48,7 @@ GraphStats StatsFromJson(const json& j) {
 }  // namespace
 
 std::vector<std::uint8_t> EncodeGraph(const BuiltGraph& g) {
-  const json meta = {
+  json meta = {
       {"dataset", g.dataset_name},
       {"dataset_source", g.dataset_source},
       {"dataset_hash", HexU64(g.dataset_hash)},
@@ -69,6 +69,7 @@ std::vector<std::uint8_t> EncodeGraph(const BuiltGraph& g) {
       {"stats", StatsJson(g.stats)},
       {"baseline", StatsJson(g.baseline)},
       {"baseline_comparison", {{"common_pairs", g.baseline_common_pairs}, {"cost_ratio", g.baseline_cost_ratio}}}};
+  if (g.baseline_common_pairs > 0) meta["baseline_comparison"]["essential_mean_cost"] = g.baseline_essential_mean_cost;
   ChunkWriter w;
   w.add(kMeta, meta.dump());
   std::vector<EdgeRecord> recs(g.graph.edges.size());
@@ -118,6 +119,7 @@ StatusOr<BuiltGraph> DecodeGraph(std::span<const std::uint8_t> bytes, const std:
     const json& bc = meta.at("baseline_comparison");
     g.baseline_common_pairs = bc.at("common_pairs");
     g.baseline_cost_ratio = bc.at("cost_ratio");
+    g.baseline_essential_mean_cost = bc.value("essential_mean_cost", g.baseline_common_pairs > 0 ? -1.0 : 0.0);
   } catch (const std::exception& e) {
     return DataLossError(name + ": META chunk malformed: " + e.what());
   }

@@ -59,6 +59,13 @@ std::vector<std::uint32_t> StronglyConnectedComponents(std::uint32_t n, const st
   return comp;
 }
 
+std::uint64_t UnreachablePairs(const SquareMatrix& dist) {
+  std::uint64_t count = 0;
+  for (std::uint32_t u = 0; u < dist.n; ++u)
+    for (std::uint32_t v = 0; v < dist.n; ++v) count += u != v && !(dist(u, v) < kInfCost);
+  return count;
+}
+
 std::string GraphStatsJson(const GraphStats& s) {
   return nlohmann::json{{"nodes", s.nodes},
                         {"edges", s.edges},

@@ -48,6 +48,9 @@ struct BuiltGraph {
   /// (>= 1: the essential graph holds the true shortest paths).
   std::uint64_t baseline_common_pairs = 0;
   double baseline_cost_ratio = 0;
+  /// The essential graph's mean path cost over those same pairs (0 when there are none; negative when
+  /// unknown: a graph file that does not record it). It compares with baseline.mean_path_cost.
+  double baseline_essential_mean_cost = 0;
   double distance_seconds = 0, transition_seconds = 0, baseline_seconds = 0;
 
   /// Warp path of edge k (graph.edges[k]) as global frame pairs; empty for original edges.

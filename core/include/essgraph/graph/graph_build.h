@@ -18,6 +18,9 @@ namespace essgraph {
 using StageProgressFn =
     std::function<void(const std::string& stage, std::uint64_t done, std::uint64_t total, double elapsed_s)>;
 
+/// The per-stage progress function that reports to `fn` as `stage` (empty when fn is).
+ProgressFn StageProgress(const StageProgressFn& fn, const char* stage);
+
 struct GraphBuildOptions {
   GraphParams params;  ///< l_min, l_max, alpha_relative (alpha and distance_scale are outputs)
   ApspMethod method = ApspMethod::kAuto;

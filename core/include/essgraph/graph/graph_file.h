@@ -3,7 +3,9 @@
 // The file is a chunk file (core/src/util/chunk_file.h) with magic "ESGGRAPH", version kGraphFileVersion:
 //   "META": JSON: {"dataset": name, "dataset_source": spec, "dataset_hash": 16 hex digits, "params": {"l_min", "l_max",
 //           "alpha", "alpha_relative", "distance_scale"}, "clip_frames": [...], "method",
-//           "timings_s": {...}, "stats": {...}, "baseline": {...}}
+//           "timings_s": {...}, "stats": {...}, "baseline": {...},
+//           "baseline_comparison": {"common_pairs", "cost_ratio", "essential_mean_cost" (written when
+//           common_pairs > 0; a file without it reads as unknown)}}
 //   "EDGE": per essential edge (sorted by u, v), 24 bytes: u32 u, u32 v, f32 cost, u8 kind
 //           (1 original, 2 transition), u8 l_src, u8 l_dst, u8 0, u32 warp_begin, u32 warp_len
 //   "WARP": u8 pairs (p, q): warp step k of an edge is (u + p, v - l_dst + 1 + q)

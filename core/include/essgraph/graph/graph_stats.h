@@ -32,6 +32,10 @@ std::string GraphStatsJson(const GraphStats& s);
 GraphStats ComputeGraphStats(std::uint32_t n, const std::vector<GraphEdge>& edges, const SquareMatrix& dist,
                              const TransitionCosts* costs = nullptr);
 
+/// Ordered pairs (u, v), u != v, with no path: dist(u, v) = +inf. With reachable_fraction of the same
+/// distances, unreachable + reachable_fraction N (N - 1) = N (N - 1).
+std::uint64_t UnreachablePairs(const SquareMatrix& dist);
+
 /// Strongly connected components (iterative Tarjan): component id per node, ids 0..count-1.
 std::vector<std::uint32_t> StronglyConnectedComponents(std::uint32_t n, const std::vector<GraphEdge>& edges,
                                                        std::uint32_t* count);
