@@ -100,8 +100,7 @@ StatusOr<VerifyReport> VerifyShortestDistances(const SquareMatrix& cost, const s
           if (++local.mismatches <= opt.max_listed) local.listed.push_back({s, v, r, st, es});
         }
         if (std::isfinite(r) && std::isfinite(st) && std::isfinite(es))
-          local.max_relative_error =
-              std::max({local.max_relative_error, std::abs(r - st) / r, std::abs(r - es) / r});
+          local.max_relative_error = std::max({local.max_relative_error, std::abs(r - st) / r, std::abs(r - es) / r});
       }
       ++done;
     }
@@ -121,8 +120,9 @@ StatusOr<VerifyReport> VerifyShortestDistances(const SquareMatrix& cost, const s
   if (opt.progress) tick();
   // Each worker takes sources in increasing order and lists its own first mismatches, so the first
   // max_listed overall are among them.
-  std::sort(report.listed.begin(), report.listed.end(),
-            [](const DistanceMismatch& a, const DistanceMismatch& b) { return std::pair(a.u, a.v) < std::pair(b.u, b.v); });
+  std::sort(report.listed.begin(), report.listed.end(), [](const DistanceMismatch& a, const DistanceMismatch& b) {
+    return std::pair(a.u, a.v) < std::pair(b.u, b.v);
+  });
   if (report.listed.size() > opt.max_listed) report.listed.resize(opt.max_listed);
   return report;
 }

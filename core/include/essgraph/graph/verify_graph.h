@@ -27,10 +27,10 @@
 namespace essgraph {
 
 struct VerifyOptions {
-  double tolerance = 1e-5;  ///< relative, see above
-  int threads = 0;          ///< 0: all hardware threads
-  std::size_t max_listed = 10;  ///< mismatching pairs listed in the report (the first in (u, v) order)
-  ProgressFn progress;          ///< sources done of N; called from one thread
+  double tolerance = 1e-5;                    ///< relative, see above
+  int threads = 0;                            ///< 0: all hardware threads
+  std::size_t max_listed = 10;                ///< mismatching pairs listed in the report (the first in (u, v) order)
+  ProgressFn progress;                        ///< sources done of N; called from one thread
   const std::atomic<bool>* cancel = nullptr;  ///< checked per source
 };
 
@@ -43,10 +43,10 @@ struct DistanceMismatch {
 };
 
 struct VerifyReport {
-  std::uint64_t pairs = 0;              ///< ordered pairs compared: N (N - 1)
-  std::uint64_t mismatches = 0;         ///< pairs where stored or essential differs from the reference
-  std::uint64_t unreachable_pairs = 0;  ///< pairs with no path in the complete digraph
-  double max_relative_error = 0;        ///< over pairs reachable in all three
+  std::uint64_t pairs = 0;               ///< ordered pairs compared: N (N - 1)
+  std::uint64_t mismatches = 0;          ///< pairs where stored or essential differs from the reference
+  std::uint64_t unreachable_pairs = 0;   ///< pairs with no path in the complete digraph
+  double max_relative_error = 0;         ///< over pairs reachable in all three
   std::vector<DistanceMismatch> listed;  ///< the first max_listed mismatches in (u, v) order
 };
 
