@@ -11,6 +11,8 @@
 
 #include "essgraph/util/file_util.h"
 #include "util/chunk_file.h"
+#include "util/json_read.h"
+#include "util/text_guard.h"
 
 namespace essgraph {
 namespace {
@@ -46,9 +48,24 @@ Clip ClipFromMeta(const nlohmann::json& jc, std::uint32_t num_vertices) {
   c.fps = jc.at("fps").get<double>();
   c.labels = jc.at("labels").get<std::vector<std::string>>();
   c.cyclic = jc.at("cyclic").get<bool>();
-  c.num_frames = jc.at("frames").get<std::uint32_t>();
+  c.num_frames = json_read::JsonNumber<std::uint32_t>(jc.at("frames"));
   c.num_vertices = num_vertices;
   return c;
+}
+
+/// The number of floats of a clip's positions, if they fit in `available` floats (no overflow).
+std::optional<std::uint64_t> ClipFloats(const Clip& c, std::uint64_t available) {
+  const std::uint64_t per_frame = std::uint64_t(c.num_vertices) * 3;
+  if (per_frame != 0 && c.num_frames > available / per_frame) return std::nullopt;
+  return per_frame * c.num_frames;
+}
+
+/// What the writer checked (ValidateDataset), checked again on load: a checksum vouches for the bytes,
+/// not for the writer. A failure is DATA_LOSS naming the file.
+Status ValidateLoaded(const Dataset& ds, const std::string& name) {
+  const Status s = ValidateDataset(ds);
+  if (s.ok()) return s;
+  return DataLossError(name + ": " + s.message());
 }
 
 }  // namespace
@@ -100,22 +117,18 @@ StatusOr<Dataset> DecodeDataset(std::span<const std::uint8_t> bytes, const std::
     std::uint64_t pos_off = 0;
     for (const auto& jc : j.at("clips")) {
       Clip c = ClipFromMeta(jc, ds.topology.num_vertices);
-      const std::uint64_t n = std::uint64_t(c.num_frames) * c.num_vertices * 3;
-      if ((pos_off + n) * 4 > posn_len) return DataLossError(name + ": POSN chunk shorter than the clips need");
-      c.positions.resize(n);
-      std::memcpy(c.positions.data(), posn + pos_off * 4, n * 4);
-      pos_off += n;
+      const auto n = ClipFloats(c, posn_len / 4 - pos_off);
+      if (!n) return DataLossError(name + ": POSN chunk shorter than the clips need");
+      c.positions.resize(*n);
+      std::memcpy(c.positions.data(), posn + pos_off * 4, *n * 4);
+      pos_off += *n;
       ds.clips.push_back(std::move(c));
     }
     if (pos_off * 4 != posn_len) return DataLossError(name + ": POSN chunk longer than the clips need");
-  } catch (const nlohmann::json::exception& e) {
-    return DataLossError(name + ": META chunk malformed: " + e.what());
+  } catch (const std::exception& e) {  // nlohmann's, or JsonNumber's range errors
+    return DataLossError(name + ": META chunk malformed: " + text_guard::Printable(e.what(), 200));
   }
-  // The checksum vouches for the bytes; the writer validated the content. Only re-check what would make
-  // later indexing unsafe.
-  for (const Triangle& t : ds.topology.triangles)
-    for (std::uint32_t v : t)
-      if (v >= ds.topology.num_vertices) return DataLossError(name + ": triangle index out of range");
+  ESSGRAPH_RETURN_IF_ERROR(ValidateLoaded(ds, name));
   return ds;
 }
 
@@ -170,7 +183,7 @@ std::optional<StatusOr<Dataset>> ReadInPlace(const std::filesystem::path& path) 
     hash.update(ch, 16);
     off += 16;
     *len = Get<std::uint64_t>(ch + 8);
-    return Get<std::uint32_t>(ch) == want && off + *len <= kChunkFileHeaderBytes + payload_bytes;
+    return Get<std::uint32_t>(ch) == want && *len <= kChunkFileHeaderBytes + payload_bytes - off;
   };
   auto read_padded = [&](std::uint8_t* dst, std::uint64_t len) {
     if (len && !ReadAt(fd, dst, len, off)) return false;
@@ -207,7 +220,9 @@ std::optional<StatusOr<Dataset>> ReadInPlace(const std::filesystem::path& path) 
     std::uint64_t floats = 0;
     for (const auto& jc : j.at("clips")) {
       Clip c = ClipFromMeta(jc, ds.topology.num_vertices);
-      floats += std::uint64_t(c.num_frames) * c.num_vertices * 3;
+      const auto n = ClipFloats(c, posn_len / 4 - floats);
+      if (!n) return std::nullopt;
+      floats += *n;
       ds.clips.push_back(std::move(c));
     }
     if (floats * 4 != posn_len) return std::nullopt;
@@ -229,10 +244,7 @@ std::optional<StatusOr<Dataset>> ReadInPlace(const std::filesystem::path& path) 
   if (off != kChunkFileHeaderBytes + payload_bytes) return std::nullopt;
   if (hash.finish() != Get<std::uint64_t>(header + 24))
     return StatusOr<Dataset>(DataLossError(name + ": corrupt payload (checksum mismatch)"));
-  for (const Triangle& t : ds.topology.triangles)
-    for (std::uint32_t v : t)
-      if (v >= ds.topology.num_vertices)
-        return StatusOr<Dataset>(DataLossError(name + ": triangle index out of range"));
+  if (Status s = ValidateLoaded(ds, name); !s.ok()) return StatusOr<Dataset>(std::move(s));
   return StatusOr<Dataset>(std::move(ds));
 }
 

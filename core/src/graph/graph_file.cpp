@@ -5,10 +5,14 @@
 
 #include "essgraph/util/file_util.h"
 #include "util/chunk_file.h"
+#include "util/json_read.h"
+#include "util/text_guard.h"
 
 namespace essgraph {
 namespace {
 
+using json_read::JsonNumbers;
+using json_read::ReadNumber;
 using nlohmann::json;
 
 constexpr std::array<char, 8> kMagic = {'E', 'S', 'G', 'G', 'R', 'A', 'P', 'H'};
@@ -30,18 +34,18 @@ json StatsJson(const GraphStats& s) { return json::parse(GraphStatsJson(s)); }
 
 GraphStats StatsFromJson(const json& j) {
   GraphStats s;
-  s.nodes = j.at("nodes");
-  s.edges = j.at("edges");
-  s.edge_fraction = j.at("edge_fraction");
-  s.edges_per_node = j.at("edges_per_node");
-  s.original_edges = j.at("original_edges");
-  s.transition_edges = j.at("transition_edges");
-  s.reachable_fraction = j.at("reachable_fraction");
-  s.mean_path_cost = j.at("mean_path_cost");
-  s.max_path_cost = j.at("max_path_cost");
-  s.scc_count = j.at("scc_count");
-  s.largest_scc = j.at("largest_scc");
-  s.build_seconds = j.at("build_seconds");
+  ReadNumber(j.at("nodes"), s.nodes);
+  ReadNumber(j.at("edges"), s.edges);
+  ReadNumber(j.at("edge_fraction"), s.edge_fraction);
+  ReadNumber(j.at("edges_per_node"), s.edges_per_node);
+  ReadNumber(j.at("original_edges"), s.original_edges);
+  ReadNumber(j.at("transition_edges"), s.transition_edges);
+  ReadNumber(j.at("reachable_fraction"), s.reachable_fraction);
+  ReadNumber(j.at("mean_path_cost"), s.mean_path_cost);
+  ReadNumber(j.at("max_path_cost"), s.max_path_cost);
+  ReadNumber(j.at("scc_count"), s.scc_count);
+  ReadNumber(j.at("largest_scc"), s.largest_scc);
+  ReadNumber(j.at("build_seconds"), s.build_seconds);
   return s;
 }
 
@@ -100,32 +104,34 @@ StatusOr<BuiltGraph> DecodeGraph(std::span<const std::uint8_t> bytes, const std:
     g.dataset_source = meta.value("dataset_source", "");
     g.dataset_hash = std::stoull(meta.at("dataset_hash").get<std::string>(), nullptr, 16);
     const json& p = meta.at("params");
-    g.params.l_min = p.at("l_min");
-    g.params.l_max = p.at("l_max");
-    g.params.alpha = p.at("alpha");
-    g.params.alpha_relative = p.at("alpha_relative");
-    g.params.distance_scale = p.at("distance_scale");
-    g.clip_frames = meta.at("clip_frames").get<std::vector<std::uint32_t>>();
-    g.graph.n = meta.at("nodes");
+    ReadNumber(p.at("l_min"), g.params.l_min);
+    ReadNumber(p.at("l_max"), g.params.l_max);
+    ReadNumber(p.at("alpha"), g.params.alpha);
+    ReadNumber(p.at("alpha_relative"), g.params.alpha_relative);
+    ReadNumber(p.at("distance_scale"), g.params.distance_scale);
+    g.clip_frames = JsonNumbers<std::uint32_t>(meta.at("clip_frames"));
+    ReadNumber(meta.at("nodes"), g.graph.n);
     const std::string method = meta.at("method");
     g.graph.method_used = method == "dense" ? ApspMethod::kDense : ApspMethod::kHiddenPaths;
     const json& t = meta.at("timings_s");
-    g.distance_seconds = t.at("distances");
-    g.transition_seconds = t.at("transitions");
-    g.graph.build_seconds = t.at("essential_graph");
-    g.baseline_seconds = t.at("baseline");
+    ReadNumber(t.at("distances"), g.distance_seconds);
+    ReadNumber(t.at("transitions"), g.transition_seconds);
+    ReadNumber(t.at("essential_graph"), g.graph.build_seconds);
+    ReadNumber(t.at("baseline"), g.baseline_seconds);
     g.stats = StatsFromJson(meta.at("stats"));
     g.baseline = StatsFromJson(meta.at("baseline"));
     const json& bc = meta.at("baseline_comparison");
-    g.baseline_common_pairs = bc.at("common_pairs");
-    g.baseline_cost_ratio = bc.at("cost_ratio");
-    g.baseline_essential_mean_cost = bc.value("essential_mean_cost", g.baseline_common_pairs > 0 ? -1.0 : 0.0);
+    ReadNumber(bc.at("common_pairs"), g.baseline_common_pairs);
+    ReadNumber(bc.at("cost_ratio"), g.baseline_cost_ratio);
+    g.baseline_essential_mean_cost = g.baseline_common_pairs > 0 ? -1.0 : 0.0;  // -1: not recorded
+    if (bc.contains("essential_mean_cost")) ReadNumber(bc.at("essential_mean_cost"), g.baseline_essential_mean_cost);
   } catch (const std::exception& e) {
-    return DataLossError(name + ": META chunk malformed: " + e.what());
+    return DataLossError(name + ": META chunk malformed: " + text_guard::Printable(e.what(), 200));
   }
   const std::uint32_t n = g.graph.n;
   const std::size_t nn = std::size_t(n) * n;
-  if (edge_c.size() % sizeof(EdgeRecord) || warp_c.size() % 2 || dist_c.size() != nn * 4 || next_c.size() != nn * 4)
+  if (edge_c.size() % sizeof(EdgeRecord) || warp_c.size() % 2 || dist_c.size() % 4 || nn != dist_c.size() / 4 ||
+      next_c.size() != dist_c.size())
     return DataLossError(name + ": chunk sizes do not match " + std::to_string(n) + " nodes");
   const std::size_t ne = edge_c.size() / sizeof(EdgeRecord);
   g.graph.edges.resize(ne);

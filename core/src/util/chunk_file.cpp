@@ -3,6 +3,7 @@
 #include <cstring>
 
 #include "essgraph/util/file_util.h"
+#include "util/text_guard.h"
 
 namespace essgraph {
 namespace {
@@ -22,7 +23,7 @@ T Get(const std::uint8_t* p) {
 std::string TagText(std::uint32_t tag) {
   std::string s(4, ' ');
   for (int i = 0; i < 4; ++i) s[i] = static_cast<char>((tag >> (8 * i)) & 0xff);
-  return s;
+  return text_guard::Printable(s);
 }
 
 }  // namespace
@@ -86,7 +87,10 @@ StatusOr<ChunkReader> ChunkReader::Open(std::span<const std::uint8_t> file, cons
     off += 16;
     if (len > payload.size() - off) return DataLossError(name + ": chunk '" + TagText(tag) + "' runs past the end");
     r.chunks_[tag] = payload.subspan(off, len);
-    off += (len + 7) & ~std::uint64_t{7};
+    const std::uint64_t padded = (len + 7) & ~std::uint64_t{7};
+    if (padded > payload.size() - off)
+      return DataLossError(name + ": padding of chunk '" + TagText(tag) + "' runs past the end");
+    off += padded;
   }
   return r;
 }
