@@ -2,11 +2,26 @@
 
 #include <cmath>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 namespace essgraph::constraint_json {
 namespace {
 
 using nlohmann::json;
+
+/// The text as JSON, or nothing with *error = "<what>: not valid JSON at byte N" (where nlohmann's
+/// parser stopped; core's file readers say the same through core/src/util/json_read.h, which this target
+/// cannot include: it is built without core).
+std::optional<json> Parse(const std::string& text, const char* what, std::string* error) {
+  try {
+    return json::parse(text);
+  } catch (const json::parse_error& e) {
+    *error = std::string(what) + ": not valid JSON at byte " + std::to_string(e.byte);
+  } catch (const json::exception&) {
+    *error = std::string(what) + ": not valid JSON (a number out of range)";
+  }
+  return std::nullopt;
+}
 
 /// A number at `where`, or the message that refuses it (empty when accepted).
 std::string Number(const json& j, const std::string& where, double* out) {
@@ -99,8 +114,10 @@ namespace {
 
 /// The parsers below say why a text is refused as a message; the one code they use is INVALID_ARGUMENT.
 std::string PathError(const std::string& text, Path* out) {
-  const json j = json::parse(text, nullptr, false);
-  if (j.is_discarded()) return "path: not valid JSON";
+  std::string error;
+  const std::optional<json> parsed = Parse(text, "path", &error);
+  if (!parsed) return error;
+  const json& j = *parsed;
   if (!j.is_object()) return "path: expected a JSON object";
   if (!j.contains("points") || !j["points"].is_array()) return "path: 'points' must be an array";
   if (std::string e = ParsePoints(j["points"], out); !e.empty()) return e;
@@ -120,8 +137,10 @@ std::string PathError(const std::string& text, Path* out) {
 }
 
 std::string PosesError(const std::string& text, const MeshCheck& check_mesh, Poses* out) {
-  const json j = json::parse(text, nullptr, false);
-  if (j.is_discarded()) return "poses: not valid JSON";
+  std::string error;
+  const std::optional<json> parsed = Parse(text, "poses", &error);
+  if (!parsed) return error;
+  const json& j = *parsed;
   if (!j.is_object() || !j.contains("poses") || !j["poses"].is_array())
     return "poses: expected {\"poses\": [...], \"tolerance_s\": ...}";
   const json& ps = j["poses"];

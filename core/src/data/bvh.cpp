@@ -4,12 +4,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <limits>
 #include <optional>
 #include <sstream>
 #include <unordered_map>
 
+#include "util/text_guard.h"
 #include "util/text_number.h"
 
 namespace essgraph {
@@ -21,6 +23,9 @@ constexpr double kPi = 3.14159265358979323846;
 class Scanner {
  public:
   explicit Scanner(std::string_view text) : text_(text) {}
+
+  /// Bytes not read yet.
+  std::size_t remaining() const { return text_.size() - pos_; }
 
   struct Token {
     std::string_view text;  ///< empty at end of input
@@ -75,6 +80,13 @@ class Scanner {
   int line_ = 1;
 };
 
+/// "0.0001", "1": a limit as a message writes it.
+std::string Shortest(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+
 std::optional<double> ParseNumber(std::string_view s) { return text_number::ParseNumber<double>(s); }
 std::optional<std::uint32_t> ParseCount(std::string_view s) { return text_number::ParseNumber<std::uint32_t>(s); }
 
@@ -93,7 +105,7 @@ std::string Quote(std::string_view s) {
   std::string q;  // (built by append: GCC 12 warns falsely on "'" + std::string + "'")
   q.reserve(s.size() + 2);
   q.push_back('\'');
-  q.append(s);
+  q.append(text_guard::Printable(s));
   q.push_back('\'');
   return q;
 }
@@ -133,7 +145,7 @@ class BvhParser {
       if (t.text.empty()) return Truncated(t.line, "inside OFFSET " + context);
       const auto x = ParseNumber(t.text);
       if (!x) return Error(t.line, "unexpected token " + Quote(t.text) + ", expected a number in OFFSET " + context);
-      if (!std::isfinite(*x)) return Error(t.line, "OFFSET " + context + " is not finite: " + std::string(t.text));
+      if (!std::isfinite(*x)) return Error(t.line, "OFFSET " + context + " is not finite: " + Quote(t.text));
       v[k] = *x;
     }
     return Status::Ok();
@@ -237,6 +249,10 @@ class BvhParser {
     if (frames.text.empty()) return Truncated(frames.line, "after 'Frames:'");
     const auto num_frames = ParseCount(frames.text);
     if (!num_frames) return Error(frames.line, "frame count must be a non-negative integer, got " + Quote(frames.text));
+    if (*num_frames == 0) return Error(frames.line, "'Frames: 0': a motion needs at least one frame");
+    if (*num_frames > kMaxBvhFrames)
+      return Error(frames.line, "'Frames: " + std::to_string(*num_frames) + "' exceeds the limit of " +
+                                    std::to_string(kMaxBvhFrames) + " frames per file");
     // "Frame Time:" t
     ESSGRAPH_RETURN_IF_ERROR(Expect("Frame", "(as in 'Frame Time:')"));
     ESSGRAPH_RETURN_IF_ERROR(Expect("Time:", "(as in 'Frame Time:')"));
@@ -245,7 +261,10 @@ class BvhParser {
     const auto frame_time = ParseNumber(ft.text);
     if (!frame_time) return Error(ft.line, "frame time must be a number, got " + Quote(ft.text));
     if (!std::isfinite(*frame_time) || *frame_time <= 0)
-      return Error(ft.line, "frame time must be positive and finite, got " + std::string(ft.text));
+      return Error(ft.line, "frame time must be positive and finite, got " + text_guard::Printable(ft.text));
+    if (*frame_time < kMinBvhFrameTime || *frame_time > kMaxBvhFrameTime)
+      return Error(ft.line, "frame time " + text_guard::Printable(ft.text) + " s is outside " +
+                                Shortest(kMinBvhFrameTime) + ".." + Shortest(kMaxBvhFrameTime) + " s");
     out_.frame_time = *frame_time;
     scan_.FinishLine();
 
@@ -253,7 +272,10 @@ class BvhParser {
     m.fps = 1.0 / *frame_time;
     m.num_joints = out_.skeleton.size();
     m.num_frames = *num_frames;
-    m.local.resize(std::size_t(*num_frames) * m.num_joints);
+    // Room for the declared frames only as far as the rest of the file can hold them (a frame line takes
+    // at least two bytes per value); the motion grows as lines are read.
+    const std::size_t line_bytes = 2 * std::max<std::size_t>(out_.num_channels, 1);
+    m.local.reserve(std::min<std::size_t>(*num_frames, scan_.remaining() / line_bytes + 1) * m.num_joints);
     std::vector<double> values;
     values.reserve(out_.num_channels);
     std::uint32_t frame = 0;
@@ -266,6 +288,7 @@ class BvhParser {
       if (frame == *num_frames)
         return Error(line_number, "more frame lines than declared ('Frames: " + std::to_string(*num_frames) + "')");
       ESSGRAPH_RETURN_IF_ERROR(ReadFrameLine(line, line_number, frame, values));
+      m.local.resize(m.local.size() + m.num_joints);
       SetFramePose(frame, values);
       ++frame;
     }
@@ -298,7 +321,7 @@ class BvhParser {
       const auto v = ParseNumber(tok);
       if (!v) return Error(line_number, "frame " + std::to_string(frame) + ": " + Quote(tok) + " is not a number");
       if (values.size() < out_.num_channels && !std::isfinite(*v))
-        return Error(line_number, "frame " + std::to_string(frame) + ": value " + std::string(tok) + " (" +
+        return Error(line_number, "frame " + std::to_string(frame) + ": value " + text_guard::Printable(tok) + " (" +
                                       ColumnName(static_cast<std::uint32_t>(values.size())) + ") is not finite");
       values.push_back(*v);
       pos = end;
@@ -398,7 +421,7 @@ bool BvhJointChannels::has_rotation() const {
 }
 
 StatusOr<BvhData> ParseBvhText(std::string_view text, std::string_view source_name) {
-  return BvhParser(text, source_name).Parse();
+  return BvhParser(text_guard::SkipUtf8Bom(text), source_name).Parse();
 }
 
 StatusOr<BvhData> ParseBvhFile(const std::filesystem::path& path) {

@@ -6,6 +6,7 @@
 #include "essgraph/data/dataset_file.h"
 #include "essgraph/data/mesh_io.h"
 #include "essgraph/util/file_util.h"
+#include "util/json_read.h"
 
 namespace essgraph {
 namespace {
@@ -23,8 +24,11 @@ template <class T>
 Status Field(const json& obj, const char* key, T& out, const std::string& where) {
   if (!obj.contains(key)) return Status::Ok();
   try {
-    out = obj.at(key).get<T>();
-  } catch (const json::exception&) {
+    if constexpr (std::is_arithmetic_v<T> && !std::is_same_v<T, bool>)
+      out = json_read::JsonNumber<T>(obj.at(key));  // range-checked: 1e39 is no frame number
+    else
+      out = obj.at(key).get<T>();
+  } catch (const std::exception&) {
     return InvalidArgumentError(where + ": field '" + key + "' has the wrong type (" + obj.at(key).dump() + ")");
   }
   return Status::Ok();
@@ -62,8 +66,10 @@ StatusOr<Dataset> LoadFolder(const fs::path& folder, const LoadOptions& opt) {
 StatusOr<Dataset> LoadManifest(const fs::path& manifest, const LoadOptions& opt) {
   ESSGRAPH_ASSIGN_OR_RETURN(std::string text, ReadFileText(manifest));
   const std::string where = manifest.string();
-  json j = json::parse(text, nullptr, /*allow_exceptions=*/false);
-  if (j.is_discarded()) return InvalidArgumentError(where + ": not valid JSON");
+  std::string syntax_error;
+  std::optional<json> parsed = json_read::ParseJson(text, &syntax_error);
+  if (!parsed) return InvalidArgumentError(where + ": " + syntax_error);
+  json& j = *parsed;
   if (!j.is_object()) return InvalidArgumentError(where + ": expected a JSON object");
   ManifestSpec spec;
   spec.path = manifest;
@@ -109,6 +115,8 @@ StatusOr<Dataset> LoadManifest(const fs::path& manifest, const LoadOptions& opt)
     if (c.name.empty()) c.name = c.source.stem().string();
     if (c.labels.empty()) c.labels = {c.name};
     if (!(c.fps > 0)) return InvalidArgumentError(cw + ": 'fps' must be positive");
+    if (c.first_frame < 0) return InvalidArgumentError(cw + ": 'first_frame' must not be negative");
+    if (c.last_frame < -1) return InvalidArgumentError(cw + ": 'last_frame' must not be negative");
     spec.clips.push_back(std::move(c));
   }
   const bool any_bvh =
@@ -134,7 +142,7 @@ StatusOr<Dataset> LoadMeshManifest(const ManifestSpec& spec) {
     std::vector<fs::path> selected = std::move(*files);
     if (mc.first_frame > 0 || mc.last_frame >= 0) {
       const long long last = mc.last_frame >= 0 ? mc.last_frame : static_cast<long long>(selected.size()) - 1;
-      if (mc.first_frame > last || last >= static_cast<long long>(selected.size()))
+      if (mc.first_frame < 0 || mc.first_frame > last || last >= static_cast<long long>(selected.size()))
         return InvalidArgumentError(spec.path.string() + ": clip '" + mc.name + "': frame range " +
                                     std::to_string(mc.first_frame) + ".." + std::to_string(last) + " outside 0.." +
                                     std::to_string(selected.size() - 1));

@@ -8,11 +8,13 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <mutex>
 #include <sstream>
 
 #include "essgraph/util/file_util.h"
+#include "util/text_guard.h"
 #include "util/text_number.h"
 
 namespace essgraph {
@@ -52,8 +54,28 @@ Status ObjError(const fs::path& path, std::size_t line, const std::string& what)
   return InvalidArgumentError(path.string() + ":" + std::to_string(line) + ": " + what);
 }
 
+/// The three coordinates as floats, or an error if one is not finite as a float (1e39 is finite as a
+/// double, infinite as a float).
+Status NarrowCoordinates(const double (&c)[3], float (&out)[3], const fs::path& path, std::size_t line) {
+  for (int k = 0; k < 3; ++k) {
+    out[k] = static_cast<float>(c[k]);
+    if (!std::isfinite(out[k])) {
+      char text[32];
+      std::snprintf(text, sizeof text, "%g", c[k]);
+      return ObjError(path, line, std::string("non-finite vertex coordinate ") + text + " (as a float)");
+    }
+  }
+  return Status::Ok();
+}
+
+Status TooMany(const fs::path& path, std::size_t line, const char* what, std::uint64_t count, std::uint64_t limit) {
+  return ObjError(path, line,
+                  std::to_string(count) + " " + what + " exceed the limit of " + std::to_string(limit) + " per file");
+}
+
 StatusOr<MeshFile> ReadObj(const fs::path& path) {
-  ESSGRAPH_ASSIGN_OR_RETURN(std::string text, ReadFileText(path));
+  ESSGRAPH_ASSIGN_OR_RETURN(const std::string file_text, ReadFileText(path));
+  const std::string_view text = text_guard::SkipUtf8Bom(file_text);
   std::vector<float> xyz;
   xyz.reserve(text.size() / 16);
   MeshFile mesh;
@@ -72,9 +94,11 @@ StatusOr<MeshFile> ReadObj(const fs::path& path) {
       double c[3];
       for (double& v : c)
         if (!lp.number(v)) return ObjError(path, line, "expected 3 coordinates after 'v'");
-      for (double v : c)
-        if (!std::isfinite(v)) return ObjError(path, line, "non-finite vertex coordinate");
-      xyz.insert(xyz.end(), {float(c[0]), float(c[1]), float(c[2])});
+      float f[3];
+      ESSGRAPH_RETURN_IF_ERROR(NarrowCoordinates(c, f, path, line));
+      if (xyz.size() / 3 >= kMaxMeshVertices)
+        return TooMany(path, line, "vertices", xyz.size() / 3 + 1, kMaxMeshVertices);
+      xyz.insert(xyz.end(), {f[0], f[1], f[2]});
     } else if (lp.p + 1 < eol && lp.p[0] == 'f' && (lp.p[1] == ' ' || lp.p[1] == '\t')) {
       lp.p += 2;
       std::vector<long long> idx;
@@ -85,6 +109,7 @@ StatusOr<MeshFile> ReadObj(const fs::path& path) {
         while (lp.p < eol && *lp.p != ' ' && *lp.p != '\t' && *lp.p != '\r') ++lp.p;  // skip /vt/vn
       }
       if (idx.size() < 3) return ObjError(path, line, "face with " + std::to_string(idx.size()) + " vertices");
+      if (raw_faces.size() >= kMaxMeshFaces) return TooMany(path, line, "faces", raw_faces.size() + 1, kMaxMeshFaces);
       raw_faces.emplace_back(line, std::move(idx));
     }
     p = eol + 1;
@@ -112,8 +137,9 @@ StatusOr<MeshFile> ReadObj(const fs::path& path) {
 }
 
 StatusOr<MeshFile> ReadOff(const fs::path& path) {
-  ESSGRAPH_ASSIGN_OR_RETURN(std::string text, ReadFileText(path));
-  std::istringstream in(text);
+  ESSGRAPH_ASSIGN_OR_RETURN(const std::string file_text, ReadFileText(path));
+  const std::string_view text = text_guard::SkipUtf8Bom(file_text);
+  std::istringstream in{std::string(text)};
   std::string header;
   std::size_t line = 0;
   auto next_line = [&](std::string& out) {
@@ -133,24 +159,38 @@ StatusOr<MeshFile> ReadOff(const fs::path& path) {
   long long nv = -1, nf = -1;
   counts >> nv >> nf;
   if (!counts || nv <= 0 || nf <= 0) return ObjError(path, line, "bad vertex/face counts");
+  if (nv > kMaxMeshVertices) return TooMany(path, line, "vertices", nv, kMaxMeshVertices);
+  if (nf > kMaxMeshFaces) return TooMany(path, line, "faces", nf, kMaxMeshFaces);
+  // One line per vertex ("x y z", at least 6 bytes with its newline) and per face ("3 a b c", 8): the
+  // declared counts must fit in what is left of the file before anything is allocated for them.
+  const auto rest_bytes = static_cast<long long>(text.size()) - std::max<long long>(0, in.tellg());
+  if (6 * nv + 8 * nf - 1 > rest_bytes)
+    return ObjError(path, line,
+                    "truncated or wrong counts: declares " + std::to_string(nv) + " vertices and " +
+                        std::to_string(nf) + " faces, more than the " + std::to_string(rest_bytes) +
+                        " bytes after the header can hold");
   MeshFile mesh;
   mesh.positions.resize(nv, 3);
   std::string l;
   for (long long v = 0; v < nv; ++v) {
     if (!next_line(l)) return ObjError(path, line, "truncated: expected " + std::to_string(nv) + " vertices");
     LineParser lp{l.data(), l.data() + l.size()};
-    for (int k = 0; k < 3; ++k) {
-      double c;
-      if (!lp.number(c)) return ObjError(path, line, "expected 3 coordinates");
-      if (!std::isfinite(c)) return ObjError(path, line, "non-finite vertex coordinate");
-      mesh.positions(v, k) = static_cast<float>(c);
-    }
+    double c[3];
+    for (double& x : c)
+      if (!lp.number(x)) return ObjError(path, line, "expected 3 coordinates");
+    float f[3];
+    ESSGRAPH_RETURN_IF_ERROR(NarrowCoordinates(c, f, path, line));
+    for (int k = 0; k < 3; ++k) mesh.positions(v, k) = f[k];
   }
   for (long long f = 0; f < nf; ++f) {
     if (!next_line(l)) return ObjError(path, line, "truncated: expected " + std::to_string(nf) + " faces");
     LineParser lp{l.data(), l.data() + l.size()};
     long long n;
     if (!lp.integer(n) || n < 3) return ObjError(path, line, "bad face vertex count");
+    if (n > static_cast<long long>(l.size() / 2))  // each index takes a digit and a space at least
+      return ObjError(
+          path, line,
+          "face of " + std::to_string(n) + " vertices on a line of " + std::to_string(l.size()) + " characters");
     std::vector<std::uint32_t> face(n);
     for (long long k = 0; k < n; ++k) {
       long long v;
@@ -166,11 +206,102 @@ StatusOr<MeshFile> ReadOff(const fs::path& path) {
   return mesh;
 }
 
+/// Bytes of one value of a PLY scalar type, or 0 for a name that is not one.
+int PlyTypeBytes(std::string_view t) {
+  static constexpr std::pair<std::string_view, int> kTypes[] = {
+      {"char", 1},  {"uchar", 1},   {"int8", 1},   {"uint8", 1},  {"short", 2}, {"ushort", 2},
+      {"int16", 2}, {"uint16", 2},  {"int", 4},    {"uint", 4},   {"int32", 4}, {"uint32", 4},
+      {"float", 4}, {"float32", 4}, {"double", 8}, {"float64", 8}};
+  for (const auto& [name, bytes] : kTypes)
+    if (t == name) return bytes;
+  return 0;
+}
+
+/// The PLY header checked before OpenMesh reads the file, because OpenMesh trusts it: a format line
+/// without a version makes its reader loop forever, and it reserves memory for every declared element
+/// count. Refused: no "ply" line, a format other than ascii / binary_little_endian /
+/// binary_big_endian 1.0, unknown property types, elements above the limits, and element counts that
+/// the bytes after the header cannot hold (a binary element takes the sum of its property sizes, a list
+/// at least its count; an ASCII value at least one byte).
+Status CheckPlyHeader(const fs::path& path) {
+  ESSGRAPH_ASSIGN_OR_RETURN(const std::string file_text, ReadFileText(path));
+  const std::string_view text = file_text;
+  std::size_t pos = 0;
+  std::size_t line = 0;
+  bool ascii = false, have_format = false;
+  std::uint64_t min_bytes = 0;
+  struct Element {
+    std::string name;
+    std::uint64_t count = 0;
+    std::uint64_t bytes = 0;  ///< least bytes of one element
+    std::size_t line = 0;
+  };
+  std::vector<Element> elements;
+  auto fail = [&](const std::string& what) { return ObjError(path, line, what); };
+  while (true) {
+    if (pos >= text.size()) return fail("file ends inside the PLY header (no end_header)");
+    const std::size_t eol = std::min(text.find('\n', pos), text.size());
+    const std::string_view l = text.substr(pos, eol - pos);
+    pos = eol + 1;
+    ++line;
+    std::vector<std::string_view> tok;
+    for (std::size_t i = 0; i < l.size();) {
+      const std::size_t b = l.find_first_not_of(" \t\r", i);
+      if (b == std::string_view::npos) break;
+      const std::size_t e = std::min(l.find_first_of(" \t\r", b), l.size());
+      tok.push_back(l.substr(b, e - b));
+      i = e;
+    }
+    if (line == 1) {
+      if (tok.size() != 1 || tok[0] != "ply") return fail("not a PLY file (the first line is not 'ply')");
+      continue;
+    }
+    if (tok.empty() || tok[0] == "comment" || tok[0] == "obj_info") continue;
+    if (tok[0] == "end_header") break;
+    if (tok[0] == "format") {
+      if (tok.size() != 3 || (tok[1] != "ascii" && tok[1] != "binary_little_endian" && tok[1] != "binary_big_endian") ||
+          tok[2] != "1.0")
+        return fail("expected 'format ascii|binary_little_endian|binary_big_endian 1.0', got '" +
+                    text_guard::Printable(l) + "'");
+      have_format = true;
+      ascii = tok[1] == "ascii";
+    } else if (tok[0] == "element") {
+      const auto count = tok.size() == 3 ? text_number::ParseNumber<std::uint64_t>(tok[2]) : std::nullopt;
+      if (!count) return fail("expected 'element NAME COUNT', got '" + text_guard::Printable(l) + "'");
+      const bool is_vertex = tok[1] == "vertex";
+      const std::uint64_t limit = is_vertex ? kMaxMeshVertices : kMaxMeshFaces;
+      if (*count > limit) return TooMany(path, line, is_vertex ? "vertices" : "elements", *count, limit);
+      elements.push_back({std::string(tok[1]), *count, 0, line});
+    } else if (tok[0] == "property") {
+      if (elements.empty()) return fail("property before any element");
+      const bool list = tok.size() == 5 && tok[1] == "list";
+      if (!(list || tok.size() == 3) || !PlyTypeBytes(tok[1 + list]) || (list && !PlyTypeBytes(tok[3])))
+        return fail("expected 'property TYPE NAME' or 'property list TYPE TYPE NAME' with PLY types, got '" +
+                    text_guard::Printable(l) + "'");
+      elements.back().bytes += ascii ? 1 : static_cast<std::uint64_t>(PlyTypeBytes(tok[1 + list]));
+    } else {
+      return fail("unknown PLY header line '" + text_guard::Printable(l) + "'");
+    }
+  }
+  if (!have_format) return fail("no 'format' line in the PLY header");
+  const std::uint64_t body = pos >= text.size() ? 0 : text.size() - pos;
+  for (const Element& e : elements) {
+    line = e.line;
+    if (e.count > 0 && e.bytes == 0) return fail("element '" + text_guard::Printable(e.name) + "' has no properties");
+    min_bytes += e.count * e.bytes;  // at most limit * 8 * properties: no overflow for header-sized input
+    if (min_bytes > body)
+      return fail(std::to_string(e.count) + " elements '" + text_guard::Printable(e.name) + "' do not fit in the " +
+                  std::to_string(body) + " bytes after the header");
+  }
+  return Status::Ok();
+}
+
 /// OpenMesh reports problems on its own streams; capture them during a read so that they become errors.
 std::mutex g_openmesh_mutex;
 
 StatusOr<MeshFile> ReadWithOpenMesh(const fs::path& path) {
   using Mesh = OpenMesh::PolyMesh_ArrayKernelT<>;
+  ESSGRAPH_RETURN_IF_ERROR(CheckPlyHeader(path));
   std::lock_guard<std::mutex> lock(g_openmesh_mutex);
   std::ostringstream errors;
   omerr().disconnect(std::cerr);
@@ -178,14 +309,21 @@ StatusOr<MeshFile> ReadWithOpenMesh(const fs::path& path) {
   omlog().disable();
   Mesh m;
   OpenMesh::IO::Options opt;
-  const bool ok = OpenMesh::IO::read_mesh(m, path.string(), opt);
+  bool ok = false;
+  std::string thrown;
+  try {
+    ok = OpenMesh::IO::read_mesh(m, path.string(), opt);
+  } catch (const std::exception& e) {  // bad_alloc and the like: nothing may escape core's API
+    thrown = e.what();
+  }
   omerr().flush();
   omerr().disconnect(errors);
   omerr().connect(std::cerr);
+  const std::string said = text_guard::Printable(thrown.empty() ? errors.str() : thrown, 200);
   if (!ok)
     return InvalidArgumentError(path.string() + ": OpenMesh could not read the file" +
-                                (errors.str().empty() ? "" : ": " + errors.str()));
-  if (!errors.str().empty()) return InvalidArgumentError(path.string() + ": " + errors.str());
+                                (said.empty() ? "" : ": " + said));
+  if (!said.empty()) return InvalidArgumentError(path.string() + ": " + said);
   if (m.n_vertices() == 0) return InvalidArgumentError(path.string() + ": no vertices");
   MeshFile mesh;
   mesh.positions.resize(static_cast<Eigen::Index>(m.n_vertices()), 3);

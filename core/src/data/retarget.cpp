@@ -12,6 +12,8 @@
 #include <sstream>
 #include <unordered_map>
 
+#include "util/json_read.h"
+#include "util/text_guard.h"
 #include "util/text_number.h"
 
 namespace essgraph {
@@ -62,7 +64,8 @@ StatusOr<std::string> ReadWholeFile(const std::filesystem::path& path, std::stri
 }
 
 StatusOr<ObjMesh> ReadObj(const std::filesystem::path& path) {
-  ESSGRAPH_ASSIGN_OR_RETURN(const std::string text, ReadWholeFile(path, "OBJ file"));
+  ESSGRAPH_ASSIGN_OR_RETURN(const std::string file_text, ReadWholeFile(path, "OBJ file"));
+  const std::string_view text = text_guard::SkipUtf8Bom(file_text);
   ObjMesh mesh;
   std::size_t start = 0;
   int line_no = 0;
@@ -72,7 +75,7 @@ StatusOr<ObjMesh> ReadObj(const std::filesystem::path& path) {
   std::vector<std::uint32_t> poly;
   while (start < text.size()) {
     std::size_t end = text.find('\n', start);
-    if (end == std::string::npos) end = text.size();
+    if (end == std::string_view::npos) end = text.size();
     const std::string_view line(text.data() + start, end - start);
     start = end + 1;
     ++line_no;
@@ -83,7 +86,7 @@ StatusOr<ObjMesh> ReadObj(const std::filesystem::path& path) {
       Vec3 p;
       for (int k = 0; k < 3; ++k) {
         const auto x = text_number::ParseNumber<double>(tok[1 + k]);
-        if (!x || !std::isfinite(*x)) return error("bad vertex coordinate '" + std::string(tok[1 + k]) + "'");
+        if (!x || !std::isfinite(*x)) return error("bad vertex coordinate '" + text_guard::Printable(tok[1 + k]) + "'");
         p[k] = *x;
       }
       mesh.vertices.push_back(p);
@@ -93,7 +96,7 @@ StatusOr<ObjMesh> ReadObj(const std::filesystem::path& path) {
       for (std::size_t k = 1; k < tok.size(); ++k) {
         const std::string_view idx = tok[k].substr(0, tok[k].find('/'));
         const std::optional<long long> parsed = text_number::ParseNumber<long long>(idx);
-        if (!parsed || *parsed == 0) return error("bad face index '" + std::string(tok[k]) + "'");
+        if (!parsed || *parsed == 0) return error("bad face index '" + text_guard::Printable(tok[k]) + "'");
         const long long i = *parsed;
         const long long n = static_cast<long long>(mesh.vertices.size());
         const long long zero_based = i > 0 ? i - 1 : n + i;
@@ -111,9 +114,10 @@ StatusOr<ObjMesh> ReadObj(const std::filesystem::path& path) {
 
 StatusOr<json> ReadJson(const std::filesystem::path& path) {
   ESSGRAPH_ASSIGN_OR_RETURN(const std::string text, ReadWholeFile(path, "JSON file"));
-  json j = json::parse(text, nullptr, /*allow_exceptions=*/false);
-  if (j.is_discarded()) return InvalidArgumentError(path.string() + ": not valid JSON");
-  return j;
+  std::string syntax_error;
+  std::optional<json> j = json_read::ParseJson(text, &syntax_error);
+  if (!j) return InvalidArgumentError(path.string() + ": " + syntax_error);
+  return std::move(*j);
 }
 
 StatusOr<Vec3> JsonVec3(const json& j, const std::string& what) {

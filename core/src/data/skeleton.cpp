@@ -34,7 +34,12 @@ StatusOr<Motion> Resample(const Motion& motion, double target_fps) {
   if (motion.num_frames == 0) return InvalidArgumentError("cannot resample an empty motion");
   if (!(motion.fps > 0)) return InvalidArgumentError("motion has frame rate " + std::to_string(motion.fps));
   const double duration = (motion.num_frames - 1) / motion.fps;
-  const auto out_frames = static_cast<std::uint32_t>(std::floor(duration * target_fps + 1e-9)) + 1;
+  const double frames = std::floor(duration * target_fps + 1e-9) + 1;
+  if (!(frames <= kMaxResampledFrames))
+    return InvalidArgumentError("resampling " + std::to_string(motion.num_frames) + " frames at " +
+                                std::to_string(motion.fps) + " fps to " + std::to_string(target_fps) +
+                                " fps makes more than the limit of " + std::to_string(kMaxResampledFrames) + " frames");
+  const auto out_frames = static_cast<std::uint32_t>(frames);
   Motion out;
   out.fps = target_fps;
   out.num_joints = motion.num_joints;

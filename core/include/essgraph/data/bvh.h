@@ -54,9 +54,19 @@ struct BvhData {
   double units_to_metres = 1.0;
 };
 
+/// Limits of one BVH file, documented in README.md ("Dataset manifests"): at most kMaxBvhFrames frames
+/// ('Frames:' above it is refused before anything is allocated, and memory for the frames grows only
+/// with the frame lines read), and a 'Frame Time:' between kMinBvhFrameTime and kMaxBvhFrameTime
+/// seconds (1 to 10,000 frames per second), so that resampling a short file to a dataset's frame rate
+/// cannot multiply it into millions of frames (see also kMaxResampledFrames).
+inline constexpr std::uint32_t kMaxBvhFrames = 200'000;
+inline constexpr double kMinBvhFrameTime = 1e-4;
+inline constexpr double kMaxBvhFrameTime = 1.0;
+
 /// Parses a BVH file. Errors: NotFound (no file), InvalidArgument (malformed content, with source and
 /// line: unexpected token, unknown channel, duplicate joint name, bad frame count or frame time,
-/// non-finite value, too few / too many values on a frame line, more frame lines than declared),
+/// non-finite value, too few / too many values on a frame line, more frame lines than declared, no frames,
+/// the limits above; a UTF-8 byte-order mark at the start is skipped; quoted bytes are escaped),
 /// DataLoss (file ends inside the hierarchy or before the declared number of frames).
 StatusOr<BvhData> ParseBvhFile(const std::filesystem::path& path);
 /// Same, from text already in memory; source_name is used in messages ("source:line: ...").

@@ -18,10 +18,17 @@ struct MeshFile {
   std::vector<std::vector<std::uint32_t>> faces;
 };
 
+/// Limits of one mesh file (OBJ, OFF, PLY), documented in README.md ("Dataset manifests"): a file that
+/// declares or holds more vertices or faces is refused before anything is allocated for them, as is
+/// one whose declared counts (OFF, PLY) need more bytes than the file has.
+inline constexpr std::uint32_t kMaxMeshVertices = 10'000'000;
+inline constexpr std::uint32_t kMaxMeshFaces = 20'000'000;
+
 /// Reads an OBJ (own parser: v and f lines, negative indices, v/vt/vn forms; other lines ignored),
-/// PLY (ASCII or binary, through OpenMesh) or OFF (through OpenMesh) file, chosen by extension.
-/// Errors name the file and, for OBJ, the line: non-finite coordinates, face indices out of range,
-/// faces with fewer than 3 vertices, truncated lines, files with no vertices.
+/// PLY (ASCII or binary, through OpenMesh, its header checked first) or OFF (own parser) file, chosen
+/// by extension. A UTF-8 byte-order mark at the start of an OBJ or OFF file is skipped. Errors name the
+/// file and, for text, the line: coordinates that are not finite as floats, face indices out of range,
+/// faces with fewer than 3 vertices, truncated lines, files with no vertices, the limits above.
 StatusOr<MeshFile> ReadMeshFile(const std::filesystem::path& path);
 
 /// Triangulates polygons by a fan from each polygon's first vertex: the same faces always give the

@@ -53,6 +53,10 @@ std::vector<Eigen::Isometry3d> ForwardKinematics(const Skeleton& skel, std::span
 /// Global transforms of the rest pose (translation = offset, identity rotations).
 std::vector<Eigen::Isometry3d> RestPoseGlobals(const Skeleton& skel);
 
+/// Most frames Resample makes (about 1.9 hours at 30 fps): a longer result is refused (InvalidArgument)
+/// before it is allocated. Documented in README.md ("Dataset manifests").
+inline constexpr std::uint32_t kMaxResampledFrames = 200'000;
+
 /// Resamples to target_fps: translations linearly, rotations by slerp. Frame k sits at time k/target_fps;
 /// the last output frame is at or before the last input frame. \pre motion.num_frames >= 1.
 StatusOr<Motion> Resample(const Motion& motion, double target_fps);
