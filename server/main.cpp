@@ -18,12 +18,17 @@ int main(int argc, char** argv) {
   app.add_option("--listen", opt.listen, "HOST:PORT to listen on (default 0.0.0.0:50051)");
   app.add_option("--cache-dir", opt.cache_dir, "where graph files are cached (default ./essgraph-cache)");
   app.add_option("--datasets", opt.datasets_file, "datasets config: {\"datasets\": [{\"name\": ..., \"spec\": ...}]}");
-  app.add_option("--max-streams", opt.service.max_streams, "concurrent Synthesize streams (default 64)");
-  app.add_option("--max-request-bytes", opt.max_request_bytes, "largest accepted request (default 8 MiB)");
-  app.add_option("--shutdown-grace", opt.shutdown_grace_s, "seconds in-flight streams get on SIGTERM (default 5)");
+  app.add_option("--max-streams", opt.service.max_streams, "concurrent Synthesize streams (default 64)")
+      ->check(CLI::Range(1u, 1u << 20));
+  app.add_option("--max-request-bytes", opt.max_request_bytes, "largest accepted request (default 8 MiB)")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--shutdown-grace", opt.shutdown_grace_s, "seconds in-flight streams get on SIGTERM (default 5)")
+      ->check(CLI::NonNegativeNumber);
   app.add_option("--plan-threads", opt.service.plan_threads,
-                 "threads that search plans, at lower priority than frame writing (default: one per core)");
-  app.add_option("--build-threads", opt.build_threads, "threads of a graph build (default: one per core)");
+                 "threads that search plans, at lower priority than frame writing (default: one per core)")
+      ->check(CLI::Range(0u, 4096u));
+  app.add_option("--build-threads", opt.build_threads, "threads of a graph build (default: one per core)")
+      ->check(CLI::NonNegativeNumber);
   app.add_option("--search-budget-ms", opt.service.limits.default_budget_ms,
                  "plan search budget of a request that does not set one (default 50)")
       ->check(CLI::PositiveNumber);
@@ -31,16 +36,20 @@ int main(int argc, char** argv) {
                  "largest search budget a request may ask for (default 10000)")
       ->check(CLI::PositiveNumber);
   app.add_option("--max-connection-age", opt.max_connection_age_s,
-                 "seconds after which a connection is closed (GOAWAY) so clients rebalance (default 0: never)");
+                 "seconds after which a connection is closed (GOAWAY) so clients rebalance (default 0: never)")
+      ->check(CLI::NonNegativeNumber);
   app.add_option("--max-connection-age-grace", opt.max_connection_age_grace_s,
-                 "seconds streams of an aged connection get to finish (default 30)");
-  app.add_option("--encode-cache-mb", opt.service.encode_cache_bytes, "encoded-frame cache budget in bytes")
-      ->transform([](std::string s) { return std::to_string(std::stoull(s) << 20); });
+                 "seconds streams of an aged connection get to finish (default 30)")
+      ->check(CLI::NonNegativeNumber);
+  std::size_t encode_cache_mb = opt.service.encode_cache_bytes >> 20;
+  app.add_option("--encode-cache-mb", encode_cache_mb, "encoded-frame cache budget in MiB (default 256)")
+      ->check(CLI::Range(std::size_t{0}, std::size_t{1} << 20));
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;
   }
+  opt.service.encode_cache_bytes = encode_cache_mb << 20;
   std::signal(SIGTERM, OnSignal);
   std::signal(SIGINT, OnSignal);
   auto server = essgraph::server::EssGraphServer::Start(opt);
