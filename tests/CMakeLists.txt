@@ -26,6 +26,7 @@ add_executable(essgraph_unit_tests
   unit/essential_graph_test.cpp
   unit/verify_graph_test.cpp
   unit/graph_file_test.cpp
+  unit/hostile_input_test.cpp
   unit/file_golden_test.cpp
   unit/graph_real_data_test.cpp
   unit/interpolation_test.cpp

@@ -72,7 +72,7 @@ TEST(ConstraintJson, RefusesBadPathsWithTheseWords) {
   too_many += "]}";
   const std::string two = R"("points": [[0,0,0],[0,0,2]])";
   for (const Case& c : std::vector<Case>{
-           {"{", "path: not valid JSON"},
+           {"{", "path: not valid JSON at byte 2"},
            {"[1, 2]", "path: expected a JSON object"},
            {R"({"points": 3})", "path: 'points' must be an array"},
            {R"({"behaviours": []})", "path: 'points' must be an array"},
@@ -82,7 +82,7 @@ TEST(ConstraintJson, RefusesBadPathsWithTheseWords) {
            {R"({"points": [[0,0,0],7]})", "path: points[1] must be [x, y, z]"},
            {R"({"points": [[0,0,0],[0,"a",1]]})", R"(path: points[1] must be a number, got "a")"},
            // nlohmann_json refuses a number out of double's range as a whole, before the finiteness check.
-           {R"({"points": [[0,0,0],[0,0,1e999]]})", "path: not valid JSON"},
+           {R"({"points": [[0,0,0],[0,0,1e999]]})", "path: not valid JSON (a number out of range)"},
            {R"({"points": [[0,0,0],[0,5,0]]})", "path: the points have no horizontal extent (length 0.000000 m)"},
            {R"({"points": [[0,0,0],[0,0,10000.5]]})", "path: length 10000.500000 m exceeds 10000.000000 m"},
            {"{" + two + R"(, "behaviours": {}})", "path: 'behaviours' must be an array"},
@@ -116,7 +116,7 @@ TEST(ConstraintJson, RefusesBadPosesWithTheseWords) {
   too_many += "]}";
   const std::string expected = R"(poses: expected {"poses": [...], "tolerance_s": ...})";
   for (const Case& c : std::vector<Case>{
-           {"{", "poses: not valid JSON"},
+           {"{", "poses: not valid JSON at byte 2"},
            {"[]", expected},
            {R"({"tolerance_s": 1})", expected},
            {R"({"poses": {}})", expected},

@@ -327,5 +327,18 @@ TEST(AcrossProcesses, GraphVerifyPassesOnTheBuiltinGraphAndFailsOnATamperedCopy)
   EXPECT_EQ(f["first_mismatches"][0]["stored"].get<double>(), double(altered));
 }
 
+TEST(AcrossProcesses, ServerRefusesBadNumericFlagsWithAMessage) {
+  const fs::path dir = FreshDir("bad-flags");
+  const fs::path log = dir / "stderr.log";
+  for (const char* flag : {"--encode-cache-mb abc", "--encode-cache-mb -1", "--max-streams -1", "--plan-threads -1",
+                           "--build-threads -2", "--shutdown-grace -1"}) {
+    const proc::Run r = proc::Shell(kBin.server + " " + flag + " --cache-dir " + Quote(dir / "cache"), log);
+    EXPECT_EQ(r.exit_code, 2) << flag << ": " << proc::ReadText(log);
+  }
+  const std::string said = proc::ReadText(log);
+  EXPECT_NE(said.find("--encode-cache-mb"), std::string::npos) << said;
+  EXPECT_EQ(said.find("terminate"), std::string::npos) << said;
+}
+
 }  // namespace
 }  // namespace essgraph
