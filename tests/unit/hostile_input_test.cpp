@@ -183,6 +183,11 @@ const std::string kFrame = "0 0 0 0 0 0 0 0 0\n";
 TEST(HostileBvh, DeclaredFrameCountIsBounded) {
   EXPECT_THAT(ParseBvhText(Bvh("Frames: 4294967295\nFrame Time: 0.1\n" + kFrame), "f.bvh"),
               StatusIs(StatusCode::kInvalidArgument, HasSubstr("exceeds the limit")));
+  // Many joints without channels: the declared frames times joints is bounded too.
+  std::string joints = "HIERARCHY\nROOT R\n{\n OFFSET 0 0 0\n CHANNELS 1 Xposition\n";
+  for (int j = 0; j < 1000; ++j) joints += " JOINT J" + std::to_string(j) + "\n {\n  OFFSET 0 1 0\n }\n";
+  EXPECT_THAT(ParseBvhText(joints + "}\nMOTION\nFrames: 100000\nFrame Time: 0.1\n0\n", "j.bvh"),
+              StatusIs(StatusCode::kInvalidArgument, HasSubstr("joint poses")));
   // Under the limit, but the file has one line: truncated, and nothing allocated for the rest.
   EXPECT_THAT(ParseBvhText(Bvh("Frames: " + std::to_string(kMaxBvhFrames) + "\nFrame Time: 0.1\n" + kFrame), "f.bvh"),
               StatusIs(StatusCode::kDataLoss, HasSubstr("after 1 of")));

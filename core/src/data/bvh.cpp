@@ -253,6 +253,10 @@ class BvhParser {
     if (*num_frames > kMaxBvhFrames)
       return Error(frames.line, "'Frames: " + std::to_string(*num_frames) + "' exceeds the limit of " +
                                     std::to_string(kMaxBvhFrames) + " frames per file");
+    if (std::uint64_t(*num_frames) * out_.skeleton.size() > kMaxBvhPoses)
+      return Error(frames.line, "'Frames: " + std::to_string(*num_frames) + "' of " +
+                                    std::to_string(out_.skeleton.size()) + " joints exceeds the limit of " +
+                                    std::to_string(kMaxBvhPoses) + " joint poses per file");
     // "Frame Time:" t
     ESSGRAPH_RETURN_IF_ERROR(Expect("Frame", "(as in 'Frame Time:')"));
     ESSGRAPH_RETURN_IF_ERROR(Expect("Time:", "(as in 'Frame Time:')"));

@@ -59,7 +59,9 @@ struct BvhData {
 /// with the frame lines read), and a 'Frame Time:' between kMinBvhFrameTime and kMaxBvhFrameTime
 /// seconds (1 to 10,000 frames per second), so that resampling a short file to a dataset's frame rate
 /// cannot multiply it into millions of frames (see also kMaxResampledFrames).
+/// Frames times joints is at most kMaxBvhPoses (a pose takes 56 bytes: about 1.1 GB).
 inline constexpr std::uint32_t kMaxBvhFrames = 200'000;
+inline constexpr std::uint64_t kMaxBvhPoses = 20'000'000;
 inline constexpr double kMinBvhFrameTime = 1e-4;
 inline constexpr double kMaxBvhFrameTime = 1.0;
 
