@@ -96,6 +96,7 @@ Status DatasetRegistry::MakeReady(std::size_t i) {
   serving->content_hash = DatasetContentHash(*ds);
   const fs::path cache = cache_dir_ / (name + "-" + HexU64(serving->content_hash) + ".esg");
   LoadOrBuildOptions opt;
+  opt.dataset_hash = serving->content_hash;
   opt.dataset_source = entries_[i].snap.source;
   opt.build.cancel = &cancel_;
   opt.build.threads = build_threads_;

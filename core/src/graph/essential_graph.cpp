@@ -5,7 +5,6 @@
 #include <cmath>
 #include <numeric>
 #include <queue>
-#include <thread>
 
 #include "util/parallel.h"
 

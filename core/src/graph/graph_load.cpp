@@ -18,7 +18,9 @@ StatusOr<LoadedGraph> LoadOrBuildGraph(const Dataset& ds, const std::filesystem:
     StatusOr<BuiltGraph> g = ReadGraphFile(file);
     if (!g.ok()) {
       out.file_refused = g.status();
-    } else if (Status st = CheckGraphMatchesDataset(*g, ds, opt.build.params); !st.ok()) {
+    } else if (Status st = CheckGraphMatches(*g, opt.dataset_hash ? *opt.dataset_hash : DatasetContentHash(ds),
+                                             ds.clip_frame_counts(), opt.build.params);
+               !st.ok()) {
       out.file_refused = st;
     } else {
       out.graph = std::move(*g);
@@ -26,9 +28,7 @@ StatusOr<LoadedGraph> LoadOrBuildGraph(const Dataset& ds, const std::filesystem:
       return out;
     }
   }
-  const Status why = !opt.reuse_file         ? CancelledError("not reused")
-                     : out.file_refused.ok() ? NotFoundError("no such file")
-                                             : out.file_refused;
+  const Status why = !opt.reuse_file || !out.file_refused.ok() ? out.file_refused : NotFoundError("no such file");
   if (!opt.build_if_needed) return FailedPreconditionError(file.string() + " cannot be used: " + why.ToString());
   if (opt.before_build) opt.before_build(why);
   ESSGRAPH_ASSIGN_OR_RETURN(out.graph, BuildGraph(ds, opt.build));

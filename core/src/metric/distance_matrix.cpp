@@ -5,7 +5,6 @@
 #include <mutex>
 #include <new>
 #include <string>
-#include <thread>
 
 #include "essgraph/metric/pose_distance.h"
 #include "util/parallel.h"

@@ -2,8 +2,10 @@
 // dataset's graph with these parameters, otherwise build the graph (and keep it in the file).
 #pragma once
 
+#include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <optional>
 #include <string>
 
 #include "essgraph/base/status.h"
@@ -24,12 +26,16 @@ struct LoadOrBuildOptions {
   bool build_if_needed = true;
   /// false: build (and write) whatever the file holds.
   bool reuse_file = true;
+  /// DatasetContentHash(ds) when the caller has it already (the server names its cache file by it), so
+  /// that a large dataset is not hashed twice at start-up; computed when absent.
+  std::optional<std::uint64_t> dataset_hash{};
   /// Write a built graph to the file (atomically; the folder is created).
   bool write = true;
   /// Recorded as BuiltGraph::dataset_source in a graph that is built ("builtin", an absolute manifest path).
   std::string dataset_source{};
   /// Called once before a build starts, with why the file was not used (NOT_FOUND when it does not
-  /// exist, DATA_LOSS when damaged, FAILED_PRECONDITION when stale); for logs and progress.
+  /// exist, DATA_LOSS when damaged, FAILED_PRECONDITION when stale; OK when reuse_file is false); for
+  /// logs and progress.
   std::function<void(const Status& why)> before_build{};
 };
 
