@@ -1,6 +1,6 @@
 # essgraph-server: core + the wire contract + the codec. Service logic is a library so that the
 # end-to-end tests run a real server in-process.
-add_library(essgraph_server_lib STATIC registry.cpp synth_session.cpp grpc_service.cpp server.cpp plan_pool.cpp)
+add_library(essgraph_server_lib STATIC registry.cpp synth_session.cpp grpc_service.cpp server.cpp plan_pool.cpp ticker.cpp)
 add_library(essgraph::server ALIAS essgraph_server_lib)
 target_include_directories(essgraph_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(essgraph_server_lib

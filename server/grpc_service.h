@@ -11,14 +11,22 @@
 #include "plan_pool.h"
 #include "registry.h"
 #include "synth_session.h"
+#include "ticker.h"
 
 namespace essgraph::server {
 
 struct ServiceOptions {
-  std::uint32_t max_streams = 64;  ///< concurrent Synthesize streams
+  std::uint32_t max_streams = 64;  ///< concurrent Synthesize and Drive streams
   std::size_t encode_cache_bytes = std::size_t(256) << 20;
   unsigned plan_threads = 0;  ///< plan-search pool (0: one per hardware thread)
   SessionLimits limits;
+  /// Live streams: frames decided ahead of the last one sent before the next horizon is searched.
+  std::uint32_t plan_ahead_frames = 40;
+  /// Drive: frames sent ahead of real time (the stream is paced at its frame rate), and how many frames
+  /// after the last one sent a steering command takes over. What a reader at the frame rate sees as
+  /// steer latency is about (lead + margin) / fps plus the replanning.
+  std::uint32_t drive_lead_frames = 1;
+  std::uint32_t steer_margin_frames = 1;
 };
 
 /// Request header naming a call's dataset, for proxies that route by dataset (docs/deploy.md).
@@ -27,18 +35,27 @@ inline constexpr char kDatasetHeader[] = "x-essgraph-dataset";
 /// Maps a core status onto gRPC's (same codes).
 grpc::Status ToGrpc(const Status& s);
 
-class EssGraphService final : public v1::EssGraph::CallbackService {
+/// Every method is registered raw (ByteBuffer in and out) so that the service parses requests itself:
+/// bytes that are not the request message get INVALID_ARGUMENT with a message, and a log line (the
+/// generated typed handlers answer such calls with an empty UNIMPLEMENTED).
+using RawEssGraphService =
+    v1::EssGraph::WithRawCallbackMethod_ListDatasets<v1::EssGraph::WithRawCallbackMethod_GetDataset<
+        v1::EssGraph::WithRawCallbackMethod_Synthesize<v1::EssGraph::WithRawCallbackMethod_GetServerStats<
+            v1::EssGraph::WithRawCallbackMethod_Drive<v1::EssGraph::Service>>>>>;
+
+class EssGraphService final : public RawEssGraphService {
  public:
   EssGraphService(DatasetRegistry& registry, const ServiceOptions& opt);
 
-  grpc::ServerUnaryReactor* ListDatasets(grpc::CallbackServerContext* ctx, const v1::ListDatasetsRequest* req,
-                                         v1::ListDatasetsResponse* resp) override;
-  grpc::ServerUnaryReactor* GetDataset(grpc::CallbackServerContext* ctx, const v1::GetDatasetRequest* req,
-                                       v1::GetDatasetResponse* resp) override;
-  grpc::ServerWriteReactor<v1::SynthesizeResponse>* Synthesize(grpc::CallbackServerContext* ctx,
-                                                               const v1::SynthesizeRequest* req) override;
-  grpc::ServerUnaryReactor* GetServerStats(grpc::CallbackServerContext* ctx, const v1::GetServerStatsRequest* req,
-                                           v1::GetServerStatsResponse* resp) override;
+  grpc::ServerUnaryReactor* ListDatasets(grpc::CallbackServerContext* ctx, const grpc::ByteBuffer* req,
+                                         grpc::ByteBuffer* resp) override;
+  grpc::ServerUnaryReactor* GetDataset(grpc::CallbackServerContext* ctx, const grpc::ByteBuffer* req,
+                                       grpc::ByteBuffer* resp) override;
+  grpc::ServerWriteReactor<grpc::ByteBuffer>* Synthesize(grpc::CallbackServerContext* ctx,
+                                                         const grpc::ByteBuffer* req) override;
+  grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer>* Drive(grpc::CallbackServerContext* ctx) override;
+  grpc::ServerUnaryReactor* GetServerStats(grpc::CallbackServerContext* ctx, const grpc::ByteBuffer* req,
+                                           grpc::ByteBuffer* resp) override;
 
   /// New streams get UNAVAILABLE from now on; streams in progress continue.
   void StopAccepting() { accepting_ = false; }
@@ -48,7 +65,8 @@ class EssGraphService final : public v1::EssGraph::CallbackService {
   unsigned plan_threads() const { return plans_pool_.threads(); }
 
  private:
-  friend class SynthesizeReactor;
+  template <typename Base>
+  friend class StreamReactor;
   DatasetRegistry& registry_;
   ServiceOptions opt_;
   EncodedFrameCache cache_;
@@ -57,6 +75,7 @@ class EssGraphService final : public v1::EssGraph::CallbackService {
   std::atomic<std::uint64_t> streams_total_{0}, frames_total_{0}, bytes_total_{0}, dataset_header_streams_{0};
   std::atomic<bool> accepting_{true}, draining_{false};
   std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
+  Ticker ticker_;        // paces Drive streams
   PlanPool plans_pool_;  // last: its destructor joins the workers before anything they use goes
 };
 

@@ -22,10 +22,10 @@ PlanPool::~PlanPool() {
   for (std::thread& t : workers_) t.join();
 }
 
-void PlanPool::Submit(std::function<void()> job) {
+void PlanPool::Submit(std::function<void()> job, Clock::time_point deadline) {
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    jobs_.push_back(std::move(job));
+    jobs_.push(Job{deadline, seq_++, std::move(job)});
   }
   cv_.notify_one();
 }
@@ -49,8 +49,8 @@ void PlanPool::Work(int nice) {
   for (;;) {
     cv_.wait(lock, [this] { return stop_ || !jobs_.empty(); });
     if (jobs_.empty()) return;  // stop_ and nothing left
-    std::function<void()> job = std::move(jobs_.front());
-    jobs_.pop_front();
+    std::function<void()> job = std::move(const_cast<Job&>(jobs_.top()).run);
+    jobs_.pop();
     ++running_;
     lock.unlock();
     job();  // jobs catch their own exceptions (see SynthesizeReactor)

@@ -1,9 +1,11 @@
 #include "synth_session.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <random>
 
 #include "codec/frame_codec.h"
@@ -183,7 +185,14 @@ StatusOr<PoseConstraint> PosesFromProto(const v1::PoseConstraint& p, const Datas
       auto mesh = ReadMeshFile(tmp);
       std::error_code ec;
       std::filesystem::remove(tmp, ec);
-      if (!mesh.ok()) return InvalidArgumentError(w + ".mesh (" + t.mesh().name() + "): " + mesh.status().message());
+      if (!mesh.ok()) {
+        // The loaders name the file they read: the client's name, not this server's temporary path.
+        std::string why = mesh.status().message();
+        const std::string name = t.mesh().name().empty() ? "mesh" : t.mesh().name();
+        for (std::size_t at; (at = why.find(tmp.string())) != std::string::npos;)
+          why.replace(at, tmp.string().size(), name);
+        return InvalidArgumentError(w + ".mesh (" + name + "): " + why);
+      }
       StatusOr<std::uint32_t> nearest = NearestFrame(ds, *mesh, features);
       if (!nearest.ok()) return nearest.status().WithContext(w + ".mesh");
       pt.frame = *nearest;
@@ -200,17 +209,95 @@ StatusOr<PoseConstraint> PosesFromProto(const v1::PoseConstraint& p, const Datas
   return c;
 }
 
-StatusOr<std::unique_ptr<SynthSession>> SynthSession::Create(std::shared_ptr<const ServingDataset> ds,
-                                                             const v1::SynthesizeRequest& req, EncodedFrameCache* cache,
-                                                             const SessionLimits& limits, PlanCache* plans,
-                                                             const std::atomic<bool>* cancel) {
-  std::unique_ptr<SynthSession> s(new SynthSession());
-  s->ds_ = ds;
-  s->cache_ = cache;
-  s->bits_ = req.encoding().quantization_bits() == 0 ? 14 : static_cast<int>(req.encoding().quantization_bits());
+namespace {
+
+void AppendBytes(std::string& key, const void* p, std::size_t n) { key.append(static_cast<const char*>(p), n); }
+template <typename T>
+void AppendValue(std::string& key, const T& v) {
+  AppendBytes(key, &v, sizeof v);
+}
+void AppendString(std::string& key, const std::string& v) {
+  AppendValue(key, v.size());
+  key += v;
+}
+
+void FillSegments(const Plan& plan, google::protobuf::RepeatedPtrField<v1::PlanSegment>* out) {
+  for (const PlanSegment& seg : plan.segments) {
+    auto* ps = out->Add();
+    ps->set_kind(seg.kind == StepKind::kOriginal ? v1::SEGMENT_KIND_ORIGINAL : v1::SEGMENT_KIND_TRANSITION);
+    ps->set_clip(seg.clip);
+    ps->set_label(seg.label);
+    ps->set_first_frame(seg.first_frame);
+    ps->set_last_frame(seg.last_frame);
+    ps->set_frames(seg.frames);
+    ps->set_start_index(seg.start_index);
+  }
+}
+
+/// The rest of `path` from arc length s on, with `label` over all of it (a behaviour command).
+PathConstraint RestOfPath(const PathConstraint& path, double s, const std::string& label) {
+  PathConstraint rest;
+  const Eigen::Vector2d p0 = path.point_at(s);
+  rest.points.emplace_back(p0.x(), 0.0, p0.y());
+  double cum = 0;
+  for (std::size_t i = 1; i < path.points.size(); ++i) {
+    const Eigen::Vector3d& a = path.points[i - 1];
+    const Eigen::Vector3d& b = path.points[i];
+    cum += Eigen::Vector2d(b.x() - a.x(), b.z() - a.z()).norm();
+    if (cum > s + 1e-6) rest.points.push_back(b);
+  }
+  if (rest.points.size() < 2) {  // at the end already: a short stretch straight on
+    Eigen::Vector2d tangent;
+    path.point_at(path.length(), &tangent);
+    rest.points.emplace_back(p0.x() + 0.5 * tangent.x(), 0.0, p0.y() + 0.5 * tangent.y());
+  }
+  rest.speed_mps = path.speed_mps;
+  rest.behaviours.push_back({label, 0.0, rest.length()});
+  return rest;
+}
+
+}  // namespace
+
+StatusOr<ResolvedConstraint> ResolveConstraint(const v1::SynthesizeRequest& req, const ServingDataset& ds,
+                                               double budget_ms) {
+  ResolvedConstraint r;
+  AppendValue(r.key, ds.content_hash);
+  AppendValue(r.key, budget_ms);
+  if (req.has_path()) {
+    ESSGRAPH_ASSIGN_OR_RETURN(PathConstraint path, PathFromProto(req.path()));
+    r.size = path.points.size();
+    r.key += 'P';
+    AppendValue(r.key, path.points.size());
+    for (const Eigen::Vector3d& p : path.points) AppendBytes(r.key, p.data(), 3 * sizeof(double));
+    AppendValue(r.key, path.behaviours.size());
+    for (const BehaviourInterval& b : path.behaviours) {
+      AppendString(r.key, b.label);
+      AppendValue(r.key, b.from_m);
+      AppendValue(r.key, b.to_m);
+    }
+    AppendValue(r.key, path.speed_mps);
+    r.path = std::move(path);
+  } else if (req.has_poses()) {
+    ESSGRAPH_ASSIGN_OR_RETURN(PoseConstraint poses, PosesFromProto(req.poses(), ds.dataset));
+    r.size = poses.poses.size();
+    r.key += 'Q';
+    AppendValue(r.key, poses.tolerance_s);
+    for (const PoseTarget& t : poses.poses) {
+      AppendValue(r.key, t.frame);
+      AppendValue(r.key, t.time_s);
+    }
+    r.poses = std::move(poses);
+  } else {
+    return InvalidArgumentError("request has no constraint: set 'path' or 'poses'");
+  }
+  return r;
+}
+
+Status SynthSession::SetEncoding(const v1::SynthesizeRequest& req, const SessionLimits& limits) {
+  bits_ = req.encoding().quantization_bits() == 0 ? 14 : static_cast<int>(req.encoding().quantization_bits());
   // Capped at 20: Draco's entropy coder slows down sharply above ~20 bits (22 s a frame at 30 bits),
   // so more would let one request take a core for minutes; 20 bits is 1 um on a 2 m character.
-  if (s->bits_ < 1 || s->bits_ > kMaxServedBits)
+  if (bits_ < 1 || bits_ > kMaxServedBits)
     return InvalidArgumentError("encoding.quantization_bits must be in 1.." + std::to_string(kMaxServedBits));
   const v1::FrameEncoding asked = req.encoding().encoding();
   if (asked == v1::FRAME_ENCODING_EDGEBREAKER)
@@ -221,113 +308,344 @@ StatusOr<std::unique_ptr<SynthSession>> SynthSession::Create(std::shared_ptr<con
   // Everything but an explicit SEQUENTIAL_POINT_CLOUD (UNSPECIFIED, TEMPORAL_GRID, values this server
   // does not know) gets the temporal grid when the dataset fits it at these bits.
   if (asked != v1::FRAME_ENCODING_SEQUENTIAL_POINT_CLOUD) {
-    const DatasetGridInfo grid = DatasetGrid(*ds);
+    const DatasetGridInfo grid = DatasetGrid(*ds_);
     const int max_bits = MaxGridBits(grid);
-    if (s->bits_ <= max_bits) {
-      s->temporal_ = true;
-      s->grid_step_ = codec::GridStep(grid.extent_m, s->bits_);
-      s->keyframe_interval_ = req.encoding().keyframe_interval() > 0 ? req.encoding().keyframe_interval()
-                                                                     : std::max(1u, limits.default_keyframe_interval);
+    if (bits_ <= max_bits) {
+      temporal_ = true;
+      grid_step_ = codec::GridStep(grid.extent_m, bits_);
+      keyframe_interval_ = req.encoding().keyframe_interval() > 0 ? req.encoding().keyframe_interval()
+                                                                  : std::max(1u, limits.default_keyframe_interval);
     } else if (asked == v1::FRAME_ENCODING_TEMPORAL_GRID) {
       return InvalidArgumentError("encoding: TEMPORAL_GRID holds this dataset at up to " + std::to_string(max_bits) +
-                                  " quantization_bits, not " + std::to_string(s->bits_) +
+                                  " quantization_bits, not " + std::to_string(bits_) +
                                   " (the int32 grid would overflow); use fewer bits or SEQUENTIAL_POINT_CLOUD");
     }
   }
+  return Status::Ok();
+}
+
+StatusOr<std::unique_ptr<SynthSession>> SynthSession::Create(std::shared_ptr<const ServingDataset> ds,
+                                                             const v1::SynthesizeRequest& req, EncodedFrameCache* cache,
+                                                             const SessionLimits& limits, PlanCache* plans,
+                                                             const std::atomic<bool>* cancel, SessionMode mode) {
+  std::unique_ptr<SynthSession> s(new SynthSession());
+  s->ds_ = ds;
+  s->cache_ = cache;
+  s->plans_ = plans;
+  s->cancel_ = cancel;
+  ESSGRAPH_RETURN_IF_ERROR(s->SetEncoding(req, limits));
   // A work budget (deterministic: the same request, the same plan, whatever the load; the plan cache
   // and essgraph synth agree), with the wall clock only as a backstop.
-  SearchOptions so =
-      SearchOptionsForBudget(req.search_budget_ms() > 0 ? std::min<double>(req.search_budget_ms(), limits.max_budget_ms)
-                                                        : limits.default_budget_ms);
-  so.cancel = cancel;
-  StatusOr<Plan> plan = InternalError("no plan");
-  std::optional<PathConstraint> path;
-  std::string key;
-  if (plans) {
-    v1::SynthesizeRequest k = req;
-    k.clear_encoding();
-    k.clear_range();
-    k.set_dataset(std::to_string(ds->content_hash));
-    k.SerializeToString(&key);
-    if (auto cached = plans->Get(key)) plan = *cached;
-  }
-  if (plan.ok()) {
-    s->constraint_size_ = req.has_path() ? std::max(req.path().points_size(), req.path().points_xyz_size() / 3)
-                                         : req.poses().poses_size();
-  } else if (req.has_path()) {
-    ESSGRAPH_ASSIGN_OR_RETURN(path, PathFromProto(req.path()));
-    s->constraint_size_ = path->points.size();
-    plan = PlanPath(ds->dataset, ds->graph, ds->index, *path, so);
-  } else if (req.has_poses()) {
-    ESSGRAPH_ASSIGN_OR_RETURN(PoseConstraint poses, PosesFromProto(req.poses(), ds->dataset));
-    s->constraint_size_ = poses.poses.size();
-    plan = PlanPoses(ds->dataset, ds->graph, ds->index, poses, so);
+  const double budget_ms = req.search_budget_ms() > 0 ? std::min<double>(req.search_budget_ms(), limits.max_budget_ms)
+                                                      : limits.default_budget_ms;
+  s->search_ = SearchOptionsForBudget(budget_ms);
+  s->search_.cancel = cancel;
+  ESSGRAPH_ASSIGN_OR_RETURN(ResolvedConstraint c, ResolveConstraint(req, *ds, budget_ms));
+  s->constraint_size_ = c.size;
+  std::shared_ptr<const Plan> cached = plans ? plans->Get(c.key) : nullptr;
+  Plan plan;
+  if (cached) {
+    plan = *cached;
+  } else if (c.path && (mode.live || mode.drive)) {
+    ESSGRAPH_ASSIGN_OR_RETURN(PathPlanner planner,
+                              PathPlanner::Create(ds->dataset, ds->graph, ds->index, *c.path, s->search_));
+    ESSGRAPH_RETURN_IF_ERROR(planner.Step());
+    plan = planner.plan();
+    s->trajectory_ = planner.trajectory();
+    s->complete_ = planner.done();
+    s->planner_.emplace(std::move(planner));
+    s->plan_key_ = c.key;
+    s->live_ = true;
   } else {
-    return InvalidArgumentError("request has no constraint: set 'path' or 'poses'");
+    StatusOr<Plan> p = c.path ? PlanPath(ds->dataset, ds->graph, ds->index, *c.path, s->search_)
+                              : PlanPoses(ds->dataset, ds->graph, ds->index, *c.poses, s->search_);
+    if (!p.ok()) return p.status();
+    plan = std::move(*p);
+    if (plans) plans->Put(c.key, std::make_shared<const Plan>(plan));
   }
-  if (!plan.ok()) return plan.status();
-  if (plans && !key.empty()) plans->Put(key, std::make_shared<const Plan>(*plan));
-  const std::uint32_t total = plan->frames;
-  s->first_ = req.has_range() ? std::min(req.range().first(), total) : 0;
-  s->count_ = total - s->first_;
-  if (req.has_range() && req.range().count() > 0) s->count_ = std::min(s->count_, req.range().count());
-  // Header.
-  v1::Header& h = s->header_;
-  const Topology& topo = ds->dataset.topology;
+  if (mode.drive) s->live_ = true;
+  if (!s->live_ || s->trajectory_.empty()) s->trajectory_ = PlanRootTrajectory(ds->graph, ds->index, plan);
+  if (!s->planner_) s->generation_plan_ = plan;
+  const std::uint32_t total = plan.frames;
+  if (s->live_) {
+    s->first_ = 0;
+    s->count_ = 0;
+  } else {
+    s->first_ = req.has_range() ? std::min(req.range().first(), total) : 0;
+    s->count_ = total - s->first_;
+    if (req.has_range() && req.range().count() > 0) s->count_ = std::min(s->count_, req.range().count());
+  }
+  s->FillHeader(plan);
+  for (const PlanSegment& seg : plan.segments) s->segment_starts_.push_back(seg.start_index);
+  ESSGRAPH_ASSIGN_OR_RETURN(MotionStream stream,
+                            MotionStream::Create(ds->dataset, ds->graph, ds->index, *ds->interpolation, plan));
+  s->stream_.emplace(std::move(stream));
+  ESSGRAPH_RETURN_IF_ERROR(s->stream_->SkipTo(s->first_));
+  if (s->live_) s->released_ = plan.frames;
+  return s;
+}
+
+void SynthSession::FillHeader(const Plan& plan) {
+  v1::Header& h = header_;
+  const Topology& topo = ds_->dataset.topology;
   h.mutable_triangles()->Reserve(static_cast<int>(topo.triangles.size() * 3));
   for (const Triangle& t : topo.triangles)
     for (std::uint32_t v : t) h.add_triangles(v);
   h.set_vertex_count(topo.num_vertices);
-  h.set_fps(ds->index.fps);
-  h.set_frame_count(s->count_);
-  h.set_plan_frames(total);
-  h.set_first_index(s->first_);
-  for (const PlanSegment& seg : plan->segments) {
-    auto* ps = h.add_segments();
-    ps->set_kind(seg.kind == StepKind::kOriginal ? v1::SEGMENT_KIND_ORIGINAL : v1::SEGMENT_KIND_TRANSITION);
-    ps->set_clip(seg.clip);
-    ps->set_label(seg.label);
-    ps->set_first_frame(seg.first_frame);
-    ps->set_last_frame(seg.last_frame);
-    ps->set_frames(seg.frames);
-    ps->set_start_index(seg.start_index);
-  }
-  h.set_cost(plan->cost);
-  h.set_cost_absolute(plan->cost_absolute);
-  h.set_path_error_mean_m(plan->path_error_mean_m);
-  h.set_path_error_max_m(plan->path_error_max_m);
-  h.set_path_remaining_m(plan->path_remaining_m);
-  h.set_label_mismatch_frames(plan->label_mismatch_frames);
-  for (double e : plan->timing_error_frames) h.add_timing_error_frames(e);
-  h.set_timing_error_max_frames(plan->timing_error_max_frames);
-  h.set_optimal(plan->optimal);
-  h.set_search_ms(plan->search_ms);
-  h.set_expansions(plan->expansions);
-  h.set_dataset(ds->dataset.name);
-  h.set_content_hash(ds->content_hash);
-  h.mutable_encoding()->set_quantization_bits(s->bits_);
-  if (s->temporal_) {
+  h.set_fps(ds_->index.fps);
+  h.set_frame_count(count_);
+  h.set_plan_frames(live_ ? 0 : plan.frames);
+  h.set_first_index(first_);
+  h.set_live(live_);
+  h.set_planned_frames(plan.frames);
+  h.set_cut(plan.cut);
+  FillSegments(plan, h.mutable_segments());
+  h.set_cost(plan.cost);
+  h.set_cost_absolute(plan.cost_absolute);
+  h.set_path_error_mean_m(plan.path_error_mean_m);
+  h.set_path_error_max_m(plan.path_error_max_m);
+  h.set_path_remaining_m(plan.path_remaining_m);
+  h.set_label_mismatch_frames(plan.label_mismatch_frames);
+  for (double e : plan.timing_error_frames) h.add_timing_error_frames(e);
+  h.set_timing_error_max_frames(plan.timing_error_max_frames);
+  h.set_optimal(plan.optimal);
+  h.set_search_ms(plan.search_ms);
+  h.set_expansions(plan.expansions);
+  h.set_dataset(ds_->dataset.name);
+  h.set_content_hash(ds_->content_hash);
+  h.mutable_encoding()->set_quantization_bits(bits_);
+  if (temporal_) {
     h.mutable_encoding()->set_encoding(v1::FRAME_ENCODING_TEMPORAL_GRID);
-    h.mutable_encoding()->set_keyframe_interval(s->keyframe_interval_);
-    h.set_grid_step_m(s->grid_step_);
+    h.mutable_encoding()->set_keyframe_interval(keyframe_interval_);
+    h.set_grid_step_m(grid_step_);
   } else {
     h.mutable_encoding()->set_encoding(v1::FRAME_ENCODING_SEQUENTIAL_POINT_CLOUD);
   }
-  for (const PlanSegment& seg : plan->segments) s->segment_starts_.push_back(seg.start_index);
-  for (const Eigen::Vector2d& p : PlanRootTrajectory(ds->graph, ds->index, *plan)) {
+  for (const Eigen::Vector2d& p : trajectory_) {
     h.add_root_trajectory_xz(static_cast<float>(p.x()));
     h.add_root_trajectory_xz(static_cast<float>(p.y()));
   }
-  ESSGRAPH_ASSIGN_OR_RETURN(MotionStream stream,
-                            MotionStream::Create(ds->dataset, ds->graph, ds->index, *ds->interpolation, *plan));
-  s->stream_.emplace(std::move(stream));
-  ESSGRAPH_RETURN_IF_ERROR(s->stream_->SkipTo(s->first_));
-  return s;
+  described_ = static_cast<std::uint32_t>(trajectory_.size());
+}
+
+bool SynthSession::done() const {
+  if (!live_) return sent_ >= count_;
+  std::lock_guard<std::mutex> lock(mutex_);
+  return complete_ && stream_->done();
+}
+
+bool SynthSession::frame_ready() const {
+  if (!live_) return sent_ < count_;
+  std::lock_guard<std::mutex> lock(mutex_);
+  return stream_->next_index() < std::min(stream_->size(), released_);
+}
+
+void SynthSession::Release(std::uint32_t frames) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  released_ = frames;
+}
+
+std::uint32_t SynthSession::frames_ahead() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return stream_->size() - stream_->next_index();
+}
+
+bool SynthSession::complete() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return complete_;
+}
+
+v1::PlanUpdate SynthSession::UpdateLocked(std::uint32_t replaced_from) {
+  v1::PlanUpdate u;
+  const Plan& whole = stream_->plan();
+  const Plan& gen = planner_ ? planner_->plan() : generation_plan_;
+  u.set_planned_frames(whole.frames);
+  u.set_complete(complete_);
+  FillSegments(whole, u.mutable_segments());
+  u.set_trajectory_first(described_);
+  for (std::size_t k = described_; k < trajectory_.size(); ++k) {
+    u.add_root_trajectory_xz(static_cast<float>(trajectory_[k].x()));
+    u.add_root_trajectory_xz(static_cast<float>(trajectory_[k].y()));
+  }
+  described_ = static_cast<std::uint32_t>(trajectory_.size());
+  u.set_cost(whole.cost);
+  u.set_cost_absolute(whole.cost_absolute);
+  u.set_path_error_mean_m(gen.path_error_mean_m);
+  u.set_path_error_max_m(gen.path_error_max_m);
+  u.set_path_remaining_m(gen.path_remaining_m);
+  u.set_label_mismatch_frames(gen.label_mismatch_frames);
+  u.set_optimal(gen.optimal);
+  u.set_search_ms(gen.search_ms);
+  u.set_expansions(gen.expansions);
+  u.set_cut(gen.cut);
+  u.set_replaced_from(replaced_from);
+  u.set_generation(generation_);
+  return u;
+}
+
+Status SynthSession::SpliceLocked(Plan plan, std::uint32_t from, const std::vector<Eigen::Vector2d>& tail) {
+  SummarisePlan(ds_->dataset, ds_->graph, plan);
+  ESSGRAPH_RETURN_IF_ERROR(stream_->SetPlan(std::move(plan)));
+  segment_starts_.clear();
+  for (const PlanSegment& seg : stream_->plan().segments) segment_starts_.push_back(seg.start_index);
+  trajectory_.resize(from);
+  trajectory_.insert(trajectory_.end(), tail.begin(), tail.end());
+  described_ = std::min<std::uint32_t>(described_, from);
+  return Status::Ok();
+}
+
+StatusOr<v1::PlanUpdate> SynthSession::PlanMore() {
+  if (!planner_) return FailedPreconditionError("no plan in progress");
+  const std::size_t before = planner_->plan().steps.size();
+  ESSGRAPH_RETURN_IF_ERROR(planner_->Step());
+  const Plan& gen = planner_->plan();
+  std::lock_guard<std::mutex> lock(mutex_);
+  // The stream's plan: what it had (earlier generations included) plus this horizon's steps.
+  Plan whole = stream_->plan();
+  whole.steps.insert(whole.steps.end(), gen.steps.begin() + static_cast<std::ptrdiff_t>(before), gen.steps.end());
+  const std::uint32_t from = stream_->size();
+  const std::vector<Eigen::Vector2d>& traj = planner_->trajectory();
+  // The planner's frame j is output frame generation_start_ + j; its new frames start at `from`.
+  const std::vector<Eigen::Vector2d> tail(traj.begin() + static_cast<std::ptrdiff_t>(from - generation_start_),
+                                          traj.end());
+  complete_ = planner_->done();
+  ESSGRAPH_RETURN_IF_ERROR(SpliceLocked(std::move(whole), from, tail));
+  if (complete_ && !steered_ && plans_ && !plan_key_.empty())
+    plans_->Put(plan_key_, std::make_shared<const Plan>(stream_->plan()));
+  return UpdateLocked(0);
+}
+
+StatusOr<SteerOutcome> SynthSession::Steer(const v1::DriveRequest& cmd, std::uint32_t margin, v1::PlanUpdate* update) {
+  using SteerClock = std::chrono::steady_clock;
+  const auto t0 = SteerClock::now();
+  const Dataset& dataset = ds_->dataset;
+  const SynthesisIndex& idx = ds_->index;
+  // Validate first: a refused command leaves the plan as it is.
+  std::optional<PathConstraint> path;
+  std::optional<PoseConstraint> poses;
+  switch (cmd.command_case()) {
+    case v1::DriveRequest::kPath: {
+      ESSGRAPH_ASSIGN_OR_RETURN(PathConstraint p, PathFromProto(cmd.path()));
+      ESSGRAPH_RETURN_IF_ERROR(ValidatePath(p, dataset));
+      path = std::move(p);
+      break;
+    }
+    case v1::DriveRequest::kBehaviour:
+      if (idx.label_index(cmd.behaviour()) < 0)
+        return InvalidArgumentError("behaviour: '" + cmd.behaviour() + "' is not a label of dataset '" + dataset.name +
+                                    "'");
+      if (!planner_) return FailedPreconditionError("behaviour: the current plan follows no path (send a path)");
+      break;
+    case v1::DriveRequest::kPoses: {
+      ESSGRAPH_ASSIGN_OR_RETURN(PoseConstraint p, PosesFromProto(cmd.poses(), dataset));
+      poses = std::move(p);
+      break;
+    }
+    case v1::DriveRequest::kStop:
+      break;
+    case v1::DriveRequest::kStart:
+      return InvalidArgumentError("start: a stream has one start (the first message)");
+    default:
+      return InvalidArgumentError("command: set one of path, behaviour, poses, stop");
+  }
+  // Where the new plan takes over: the first step boundary `margin` frames past the frame produced last.
+  PlanPrefix cut;
+  Plan old;
+  std::uint32_t old_released = 0;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    old = stream_->plan();
+    cut = PlanPrefixAt(idx, old, stream_->next_index() + margin);
+    if (cmd.command_case() == v1::DriveRequest::kBehaviour)
+      path = RestOfPath(planner_->path(), planner_->progress_at(cut.frames - 1 - generation_start_), cmd.behaviour());
+    // Frames past the cut are no longer decided: the writer waits there until the new plan is spliced
+    // and its update queued (Release).
+    old_released = released_;
+    released_ = std::min(released_, cut.frames);
+    Plan kept = old;
+    kept.steps.resize(cut.steps);
+    ESSGRAPH_RETURN_IF_ERROR(SpliceLocked(std::move(kept), cut.frames, {}));
+  }
+  const PlanContinuation from{cut.node, cut.w};
+  std::optional<PathPlanner> planner;
+  Plan gen;
+  Status st = Status::Ok();
+  if (path) {
+    StatusOr<PathPlanner> p = PathPlanner::Create(dataset, ds_->graph, idx, *path, search_, from);
+    if (p.ok()) st = p->Step();
+    if (!p.ok()) st = p.status();
+    if (st.ok()) {
+      gen = p->plan();
+      planner.emplace(std::move(*p));
+    }
+  } else {
+    if (!poses) {
+      // Stop: the nearest frame (by graph distance) of a clip labelled idle or stand, within a second.
+      std::uint32_t best = kNoNode;
+      double best_d = std::numeric_limits<double>::infinity();
+      for (const char* label : {"idle", "stand"}) {
+        const int l = idx.label_index(label);
+        if (l < 0) continue;
+        for (std::uint32_t f = 0; f < idx.n; ++f)
+          if (idx.clip_has_label[l][idx.clip_of[f]] && ds_->graph.graph.dist(cut.node, f) < best_d)
+            best_d = ds_->graph.graph.dist(cut.node, f), best = f;
+      }
+      poses.emplace();
+      poses->tolerance_s = 1.0;
+      if (best != kNoNode && best != cut.node) poses->poses.push_back({static_cast<long long>(best), "", 0.0});
+    }
+    if (poses->poses.empty()) {
+      gen = Plan{};
+      gen.start = cut.node;
+      SummarisePlan(dataset, ds_->graph, gen);
+    } else {
+      StatusOr<Plan> p = PlanPoses(dataset, ds_->graph, idx, *poses, search_, cut.node);
+      if (p.ok()) gen = std::move(*p);
+      st = p.status();
+    }
+  }
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (!st.ok()) {
+    // Put the old plan back: the writer has not passed the cut.
+    released_ = old_released;
+    const std::vector<Eigen::Vector2d> tail = PlanRootTrajectory(ds_->graph, idx, old);
+    ESSGRAPH_RETURN_IF_ERROR(SpliceLocked(
+        old, cut.frames,
+        std::vector<Eigen::Vector2d>(tail.begin() + std::min<std::ptrdiff_t>(cut.frames, tail.size()), tail.end())));
+    return st;
+  }
+  Plan whole = old;
+  whole.steps.resize(cut.steps);
+  whole.steps.insert(whole.steps.end(), gen.steps.begin(), gen.steps.end());
+  gen.start_motion = cut.w;
+  std::vector<Eigen::Vector2d> traj = planner ? planner->trajectory() : PlanRootTrajectory(ds_->graph, idx, gen);
+  traj.erase(traj.begin());  // its frame 0 is the cut's last frame
+  generation_ = cmd.command_id();
+  generation_start_ = cut.frames - 1;
+  steered_ = true;
+  complete_ = planner ? planner->done() : true;
+  planner_ = std::move(planner);
+  generation_plan_ = gen;
+  ESSGRAPH_RETURN_IF_ERROR(SpliceLocked(std::move(whole), cut.frames, traj));
+  *update = UpdateLocked(cut.frames);
+  SteerOutcome out;
+  out.takes_over_at = cut.frames;
+  out.search_ms = std::chrono::duration<double, std::milli>(SteerClock::now() - t0).count();
+  return out;
 }
 
 StatusOr<v1::Frame> SynthSession::Next() {
   if (done()) return OutOfRangeError("all frames sent");
-  ESSGRAPH_ASSIGN_OR_RETURN(StreamFrame f, stream_->Next(/*positions=*/false));
+  StreamFrame f;
+  bool segment_start = false;
+  {
+    std::unique_lock<std::mutex> lock(mutex_, std::defer_lock);
+    if (live_) lock.lock();
+    if (stream_->done() || (live_ && stream_->next_index() >= released_))
+      return UnavailableError("frame not decided yet");
+    ESSGRAPH_ASSIGN_OR_RETURN(f, stream_->Next(/*positions=*/false));
+    segment_start = std::binary_search(segment_starts_.begin(), segment_starts_.end(), f.index);
+  }
   v1::Frame out;
   out.set_index(f.index);
   out.set_source_frame(f.source);
@@ -348,8 +666,9 @@ StatusOr<v1::Frame> SynthSession::Next() {
   local.yaw = pl->yaw_rad();
   local.x = pl->x_m();
   local.z = pl->z_m();
+  local.keyframe = segment_start;
   if (temporal_) {
-    ESSGRAPH_RETURN_IF_ERROR(EncodeTemporal(std::move(local), f.index, &out));
+    ESSGRAPH_RETURN_IF_ERROR(EncodeTemporal(std::move(local), &out));
   } else {
     ESSGRAPH_RETURN_IF_ERROR(EncodeSequential(local, &out));
   }
@@ -396,7 +715,7 @@ Status SynthSession::Grid(LocalFrame& f) const {
   return Status::Ok();
 }
 
-Status SynthSession::EncodeTemporal(LocalFrame f, std::uint32_t index, v1::Frame* out) {
+Status SynthSession::EncodeTemporal(LocalFrame f, v1::Frame* out) {
   // Keyframes: the stream's first frame (ranges), a segment start, a change of local coordinates (the
   // placement differs: junctions, cyclic wraps), and keyframe_interval_ frames after the last one.
   // Everything else is a delta within one segment in one local frame, which keeps its cache key a
@@ -404,8 +723,7 @@ Status SynthSession::EncodeTemporal(LocalFrame f, std::uint32_t index, v1::Frame
   // too: then both predecessors are in this frame's local coordinates.
   const LocalFrame& prev = history_[0];
   const bool moved = history_size_ == 0 || prev.yaw != f.yaw || prev.x != f.x || prev.z != f.z;
-  const bool segment_start = std::binary_search(segment_starts_.begin(), segment_starts_.end(), index);
-  f.keyframe = moved || segment_start || since_keyframe_ >= keyframe_interval_;
+  f.keyframe = moved || f.keyframe || since_keyframe_ >= keyframe_interval_;  // f.keyframe: a segment start
   const bool second = !f.keyframe && history_size_ >= 2 && !prev.keyframe;
   FrameCacheKey key{ds_->content_hash, f.keyframe ? FrameCacheKind::kGridKeyframe : FrameCacheKind::kGridDelta,
                     static_cast<std::uint8_t>(bits_), f.id};

@@ -6,6 +6,7 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <list>
 #include <memory>
 #include <mutex>
@@ -15,6 +16,7 @@
 
 #include "essgraph/base/status.h"
 #include "essgraph/synth/motion_stream.h"
+#include "essgraph/synth/path_search.h"
 #include "essgraph/v1/essgraph.pb.h"
 #include "registry.h"
 
@@ -119,19 +121,66 @@ DatasetGridInfo DatasetGrid(const ServingDataset& ds);
 /// an UNSPECIFIED request gets SEQUENTIAL_POINT_CLOUD and an explicit TEMPORAL_GRID is refused.
 int MaxGridBits(const DatasetGridInfo& grid);
 
+/// A constraint in core form with what keys the plan cache: its meaning (the normalised constraint,
+/// the dataset's content, the budget), not the request's bytes.
+struct ResolvedConstraint {
+  std::optional<PathConstraint> path;
+  std::optional<PoseConstraint> poses;
+  std::string key;
+  std::size_t size = 0;  ///< points or poses (logs)
+};
+StatusOr<ResolvedConstraint> ResolveConstraint(const v1::SynthesizeRequest& req, const ServingDataset& ds,
+                                               double budget_ms);
+
+/// What a steering command did (SynthSession::Steer).
+struct SteerOutcome {
+  std::uint32_t takes_over_at = 0;  ///< output index of the new plan's first frame
+  double search_ms = 0;
+};
+
+/// How a session is driven.
+struct SessionMode {
+  /// Stream while planning (SynthesizeRequest.live): a path plan's header goes out after its first
+  /// horizon, the rest arrives in PlanUpdate messages. Pose plans and cached plans are whole anyway.
+  bool live = false;
+  /// Drive: always live (steering can extend any plan), and `range` is ignored.
+  bool drive = false;
+};
+
 class SynthSession {
  public:
-  /// Validates the request against the dataset and plans. Errors carry gRPC-compatible codes.
+  /// Validates the request against the dataset and plans (live: the first horizon only). Errors carry
+  /// gRPC-compatible codes.
   static StatusOr<std::unique_ptr<SynthSession>> Create(std::shared_ptr<const ServingDataset> ds,
                                                         const v1::SynthesizeRequest& req, EncodedFrameCache* cache,
                                                         const SessionLimits& limits, PlanCache* plans = nullptr,
-                                                        const std::atomic<bool>* cancel = nullptr);
+                                                        const std::atomic<bool>* cancel = nullptr,
+                                                        SessionMode mode = {});
   const v1::Header& header() const { return header_; }
-  bool done() const { return sent_ >= count_; }
-  /// The next frame message. OUT_OF_RANGE when done.
+  /// Every frame of the stream has been produced (live: the plan is complete and all its frames sent).
+  bool done() const;
+  /// A frame can be produced now (live: one is decided and not yet sent).
+  bool frame_ready() const;
+  /// The next frame message. OUT_OF_RANGE when done; UNAVAILABLE when live and not yet decided.
   StatusOr<v1::Frame> Next();
   std::uint32_t frames_sent() const { return sent_; }
   std::size_t constraint_size() const { return constraint_size_; }
+
+  // Live sessions. Planning calls (PlanMore, Steer) come one at a time (the caller serialises them);
+  // they may run while another thread calls Next().
+  bool live() const { return live_; }
+  /// Frames decided but not yet sent; and whether more will be decided.
+  std::uint32_t frames_ahead() const;
+  bool complete() const;
+  /// Plans and commits the next horizon; the PlanUpdate that describes it (to send before its frames).
+  StatusOr<v1::PlanUpdate> PlanMore();
+  /// Applies a Drive command: replans from the first step boundary at least `margin` frames after the
+  /// last frame produced. On error the current plan goes on unchanged. `update` receives the PlanUpdate
+  /// of the new plan.
+  StatusOr<SteerOutcome> Steer(const v1::DriveRequest& cmd, std::uint32_t margin, v1::PlanUpdate* update);
+  /// Frames below `frames` may be sent: the caller has queued the update that describes them (so a
+  /// client always has the plan of a frame before the frame). Live sessions start with the header's.
+  void Release(std::uint32_t frames);
 
  private:
   SynthSession() = default;
@@ -149,27 +198,52 @@ class SynthSession {
     bool has_grid = false;
     std::vector<std::int32_t> grid;
   };
+  Status SetEncoding(const v1::SynthesizeRequest& req, const SessionLimits& limits);
+  void FillHeader(const Plan& plan);
+  /// Under mutex_: the PlanUpdate for the plan as it stands (trajectory from the first frame not yet
+  /// described).
+  v1::PlanUpdate UpdateLocked(std::uint32_t replaced_from);
+  /// Under mutex_: the stream's plan becomes `plan` (same frames up to the cursor); its trajectory from
+  /// frame `from` on is `tail`.
+  Status SpliceLocked(Plan plan, std::uint32_t from, const std::vector<Eigen::Vector2d>& tail);
   StatusOr<FramePositions> Positions(const LocalFrame& f) const;
   StatusOr<std::shared_ptr<const CachedFrame>> Cached(const FrameCacheKey& key,
                                                       const std::function<StatusOr<CachedFrame>()>& encode);
   Status EncodeSequential(const LocalFrame& f, v1::Frame* out);
-  Status EncodeTemporal(LocalFrame f, std::uint32_t index, v1::Frame* out);
+  Status EncodeTemporal(LocalFrame f, v1::Frame* out);
   Status Grid(LocalFrame& f) const;
 
   std::shared_ptr<const ServingDataset> ds_;
   EncodedFrameCache* cache_ = nullptr;
+  PlanCache* plans_ = nullptr;
   std::optional<MotionStream> stream_;
   v1::Header header_;
   int bits_ = 14;
   bool temporal_ = false;
   double grid_step_ = 0;
   std::uint32_t keyframe_interval_ = 30;
-  std::vector<std::uint32_t> segment_starts_;  ///< output indices, increasing
-  LocalFrame history_[2];                      ///< [0] the previous frame sent, [1] the one before
+  LocalFrame history_[2];  ///< [0] the previous frame sent, [1] the one before
   int history_size_ = 0;
   std::uint32_t since_keyframe_ = 0;  ///< frames sent since the last keyframe
   std::uint32_t first_ = 0, count_ = 0, sent_ = 0;
   std::size_t constraint_size_ = 0;
+
+  // Live state. mutex_ guards the stream's plan and cursor, segment_starts_, trajectory_, complete_.
+  bool live_ = false;
+  mutable std::mutex mutex_;
+  std::vector<std::uint32_t> segment_starts_;  ///< output indices, increasing
+  std::optional<PathPlanner> planner_;         ///< the current generation's path planner (none: pose plan)
+  Plan generation_plan_;                       ///< pose generations: their plan (figures for updates)
+  std::vector<Eigen::Vector2d> trajectory_;    ///< root (x, z) of every decided frame
+  std::uint32_t described_ = 0;                ///< frames whose trajectory an update or the header carried
+  std::uint32_t generation_ = 0;               ///< the command whose plan runs (0: the opening request)
+  std::uint32_t generation_start_ = 0;         ///< output index where that plan's frame 0 is
+  bool complete_ = true;
+  bool steered_ = false;
+  std::uint32_t released_ = std::numeric_limits<std::uint32_t>::max();  ///< frames that may be sent
+  std::string plan_key_;  ///< the plan cache's key of the opening request (live: put when complete)
+  const std::atomic<bool>* cancel_ = nullptr;
+  SearchOptions search_;
 };
 
 /// The constraint of a request in core form (exposed for tests).

@@ -32,6 +32,24 @@ StatusOr<MotionStream> MotionStream::Create(const Dataset& ds, const BuiltGraph&
   return m;
 }
 
+Status MotionStream::SetPlan(Plan plan) {
+  // Steps started: those before the cursor, and the transition the cursor is inside.
+  const std::size_t started = step_ + (in_step_ > 0 ? 1 : 0);
+  if (plan.start != plan_.start || plan.steps.size() < started ||
+      !std::equal(plan_.steps.begin(), plan_.steps.begin() + static_cast<std::ptrdiff_t>(started), plan.steps.begin(),
+                  [](const PlanStep& a, const PlanStep& b) {
+                    return a.kind == b.kind && a.from == b.from && a.to == b.to && a.edge == b.edge;
+                  }))
+    return InvalidArgumentError("stream: the new plan changes frames already produced");
+  for (const PlanStep& s : plan.steps)
+    if (s.from >= idx_->n || s.to >= idx_->n ||
+        (s.kind == StepKind::kTransition && (s.edge < 0 || s.edge >= (long long)g_->graph.edges.size())))
+      return InvalidArgumentError("stream: plan step out of range");
+  plan.start_motion = plan_.start_motion;
+  plan_ = std::move(plan);
+  return Status::Ok();
+}
+
 Status MotionStream::Advance(StreamFrame* out, bool positions) { return AdvanceImpl(out, positions); }
 
 Status MotionStream::AdvanceImpl(StreamFrame* out, bool positions) {

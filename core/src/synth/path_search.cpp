@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <span>
 
 #include "essgraph/synth/resolve_constraints.h"
 #include "synth/synthesis_internal.h"
@@ -101,6 +102,8 @@ struct PathSearch {
   Clock::time_point deadline{};
   std::uint64_t expansion_limit = std::numeric_limits<std::uint64_t>::max();  ///< of the current horizon
   bool out_of_budget = false;
+  bool cut = false;               ///< the wall clock ended this horizon's search (before its work budget)
+  bool wall_is_backstop = false;  ///< a work budget is set: the wall clock only backs it up
   bool cancelled = false;
   bool truncated = false;
   std::uint64_t expansions = 0;
@@ -285,7 +288,7 @@ struct PathSearch {
       consider_leaf(s, !s.finished && idx.trapped[s.node] ? kDeadEndPenalty : 0.0);
       // Past the deadline the first leaf is all a horizon gets: stop now, not at the next sampled check
       // (up to 127 expansions later, which made a 50 ms search take 200+ ms on a 3000-frame graph).
-      if (Clock::now() > deadline) out_of_budget = true;
+      if (Clock::now() > deadline) out_of_budget = cut = true;
       return;
     }
     if (!node.expanded) {
@@ -296,7 +299,7 @@ struct PathSearch {
           return;
         }
         if (!best_steps.empty() && Clock::now() > deadline) {
-          out_of_budget = true;
+          out_of_budget = cut = true;
           return;
         }
       }
@@ -360,153 +363,253 @@ struct PathSearch {
 
 }  // namespace
 
-StatusOr<Plan> PlanPath(const Dataset& ds, const BuiltGraph& g, const SynthesisIndex& idx, const PathConstraint& path,
-                        const SearchOptions& opt) {
+/// The state of a path plan between horizons (PathPlanner's).
+struct PlannerState {
+  PathConstraint path;  // (before ps, which refers to it)
+  SearchOptions opt;
+  PathSearch ps;
+  const Dataset* ds = nullptr;
+  Plan plan;
+  PathState committed;
+  std::uint64_t start_work = 0, start_expansions = 0;
+  double frame_cap = 0;
+  double spent_ms = 0;  ///< wall clock spent in Step() so far (the backstop's measure)
+  bool done = false;
+  // Running figures over the committed frames (as the whole-plan ones: against the travelled arc length).
+  std::vector<Eigen::Vector2d> trajectory;
+  std::vector<std::uint32_t> clips;
+  std::vector<double> progress;  ///< per output frame: the search's progress along the path (metres)
+  FloorMotion w_end;
+  std::size_t steps_traced = 0;
+  double sigma = 0, error_sum = 0, error_max = 0;
+  std::uint32_t mismatches = 0;
+
+  PlannerState(const BuiltGraph& g, const SynthesisIndex& idx, PathConstraint p, const SearchOptions& o)
+      : path(std::move(p)), opt(o), ps{g, idx, path, opt} {}
+};
+
+namespace {
+
+/// Extends the trajectory and running figures over the steps committed since the last call.
+void TraceCommitted(PlannerState& st) {
+  const SynthesisIndex& idx = st.ps.idx;
+  Plan& plan = st.plan;
+  const std::size_t first = st.trajectory.size();
+  if (st.trajectory.empty()) {
+    st.w_end = plan.start_motion;
+    st.trajectory.push_back(st.w_end.apply(idx.root[plan.start]));
+    st.clips.push_back(idx.clip_of[plan.start]);
+  }
+  AppendRootTrajectory(st.ps.g, idx, std::span<const PlanStep>(plan.steps).subspan(st.steps_traced), st.w_end,
+                       st.trajectory, &st.clips);
+  st.steps_traced = plan.steps.size();
+  for (std::size_t k = first; k < st.trajectory.size(); ++k) {
+    if (k > 0) st.sigma += (st.trajectory[k] - st.trajectory[k - 1]).norm();
+    double e = 0;
+    st.ps.floor.project(st.trajectory[k], std::max(0.0, st.sigma - 2.0), st.sigma + 2.0, &e);
+    st.error_sum += e;
+    st.error_max = std::max(st.error_max, e);
+    const int l = st.ps.required_label(st.sigma);
+    if (l >= 0 && !idx.clip_has_label[l][st.clips[k]]) ++st.mismatches;
+  }
+  plan.path_error_mean_m = st.error_sum / double(st.trajectory.size());
+  plan.path_error_max_m = st.error_max;
+  plan.label_mismatch_frames = st.mismatches;
+  plan.path_remaining_m = st.committed.finished ? 0.0 : std::max(0.0, st.ps.length - st.committed.sigma);
+}
+
+}  // namespace
+
+PathPlanner::PathPlanner(std::unique_ptr<PlannerState> s) : s_(std::move(s)) {}
+PathPlanner::~PathPlanner() = default;
+PathPlanner::PathPlanner(PathPlanner&&) noexcept = default;
+PathPlanner& PathPlanner::operator=(PathPlanner&&) noexcept = default;
+
+StatusOr<PathPlanner> PathPlanner::Create(const Dataset& ds, const BuiltGraph& g, const SynthesisIndex& idx,
+                                          PathConstraint path, const SearchOptions& opt,
+                                          std::optional<PlanContinuation> from) {
   ESSGRAPH_RETURN_IF_ERROR(ValidatePath(path, ds));
   if (g.graph.n != idx.n || g.graph.n != ds.num_frames())
     return FailedPreconditionError("graph does not match the dataset");
+  if (from && from->node >= idx.n) return InvalidArgumentError("path: continuation frame out of range");
   const auto t0 = Clock::now();
-  PathSearch ps{g, idx, path, opt};
+  auto st = std::make_unique<PlannerState>(g, idx, std::move(path), opt);
+  st->ds = &ds;
+  PathSearch& ps = st->ps;
   ps.length = ps.floor.length();
   ps.alpha_rel = g.params.alpha / idx.distance_scale;
-  for (const BehaviourInterval& b : path.behaviours) ps.label_of_interval.push_back(idx.label_index(b.label));
-  // Start: the frame (every other frame of the clips showing the first behaviour) whose first horizon
-  // is cheapest; its clip is placed at the path's start, travel direction along the first tangent.
-  Eigen::Vector2d tangent;
-  const Eigen::Vector2d start_point = path.point_at(0, &tangent);
-  const int first_label = ps.required_label(0);
-  Plan plan;
+  for (const BehaviourInterval& b : st->path.behaviours) ps.label_of_interval.push_back(idx.label_index(b.label));
+  Plan& plan = st->plan;
   plan.optimal = true;
-  bool have_start = false;
-  double best_start = std::numeric_limits<double>::infinity();
-  PathState committed;
-  for (std::uint32_t f = 0; f < idx.n; f += 2) {
-    if (first_label >= 0 && !idx.clip_has_label[first_label][idx.clip_of[f]]) continue;
-    if (idx.successor[f] == kNoNode && g.graph.out_begin[f] == g.graph.out_begin[f + 1]) continue;
-    Eigen::Vector2d v = idx.velocity[f];
-    const double yaw = v.norm() > 1e-5 ? std::atan2(tangent.x(), tangent.y()) - std::atan2(v.x(), v.y()) : 0.0;
-    PathState s;
-    s.node = f;
-    s.w = FloorMotion::FromYaw(yaw, Eigen::Vector2d::Zero());
-    s.w.t = start_point - s.w.rotate(idx.root[f]);
-    s.p = start_point;
-    s.cost = 0;
-    // Quick score: cost per frame of a short look-ahead along the clip; frames that cannot play that
-    // far (the end of an acyclic clip is near) do not start a path.
-    PathState probe = s;
-    std::vector<PlanStep> tmp;
-    const std::uint32_t look = opt.run_frames * 2;
-    ps.play(probe, look, tmp);
-    if (probe.frames < look && !probe.finished) continue;
-    const double score = probe.cost / std::max<std::uint32_t>(1, probe.frames);
-    if (score < best_start) {
-      best_start = score;
-      committed = s;
-      have_start = true;
+  PathState& committed = st->committed;
+  const int first_label = ps.required_label(0);
+  if (from) {
+    // A continuation (steering): the plan starts where another left off, its clip placed as it was;
+    // progress starts at the projection of the character on the new path's beginning.
+    committed.node = from->node;
+    committed.w = from->w;
+    committed.p = from->w.apply(idx.root[from->node]);
+    committed.sigma = ps.floor.project(committed.p, 0.0, std::min(2.0, ps.length), nullptr);
+    committed.schedule = committed.sigma;
+  } else {
+    // Start: the frame (every other frame of the clips showing the first behaviour) whose first horizon
+    // is cheapest; its clip is placed at the path's start, travel direction along the first tangent.
+    Eigen::Vector2d tangent;
+    const Eigen::Vector2d start_point = st->path.point_at(0, &tangent);
+    bool have_start = false;
+    double best_start = std::numeric_limits<double>::infinity();
+    for (std::uint32_t f = 0; f < idx.n; f += 2) {
+      if (first_label >= 0 && !idx.clip_has_label[first_label][idx.clip_of[f]]) continue;
+      if (idx.successor[f] == kNoNode && g.graph.out_begin[f] == g.graph.out_begin[f + 1]) continue;
+      Eigen::Vector2d v = idx.velocity[f];
+      const double yaw = v.norm() > 1e-5 ? std::atan2(tangent.x(), tangent.y()) - std::atan2(v.x(), v.y()) : 0.0;
+      PathState s;
+      s.node = f;
+      s.w = FloorMotion::FromYaw(yaw, Eigen::Vector2d::Zero());
+      s.w.t = start_point - s.w.rotate(idx.root[f]);
+      s.p = start_point;
+      s.cost = 0;
+      // Quick score: cost per frame of a short look-ahead along the clip; frames that cannot play that
+      // far (the end of an acyclic clip is near) do not start a path.
+      PathState probe = s;
+      std::vector<PlanStep> tmp;
+      const std::uint32_t look = opt.run_frames * 2;
+      ps.play(probe, look, tmp);
+      if (probe.frames < look && !probe.finished) continue;
+      const double score = probe.cost / std::max<std::uint32_t>(1, probe.frames);
+      if (score < best_start) {
+        best_start = score;
+        committed = s;
+        have_start = true;
+      }
     }
+    if (!have_start)
+      return FailedPreconditionError("no frame of the dataset can start the path (behaviour '" +
+                                     (first_label >= 0 ? idx.labels[first_label] : std::string("any")) + "')");
   }
-  if (!have_start)
-    return FailedPreconditionError("no frame of the dataset can start the path (behaviour '" +
-                                   (first_label >= 0 ? idx.labels[first_label] : std::string("any")) + "')");
-  const std::uint64_t start_work = ps.work;  // the choice of a start is not part of the budget
-  const std::uint64_t start_expansions = ps.expansions;
+  st->start_work = ps.work;  // the choice of a start is not part of the budget
+  st->start_expansions = ps.expansions;
   ps.make_schedule();
   plan.start = committed.node;
   plan.start_motion = committed.w;
-  const auto search_deadline = t0 + std::chrono::microseconds(static_cast<long long>(opt.budget_ms * 1000));
+  for (const auto& p : st->path.points) plan.requested.emplace_back(p.x(), p.z());
   // Frame cap: the path at a quarter of the fastest speed (plus two horizons), so a search that cannot
   // advance, or wanders off the path, ends with its error reported instead of growing a clip many
   // times the path's natural length (without the cap such plans are 10x longer and take 0.5 s of greedy horizons).
-  const double frame_cap = std::min(1e6, 4.0 * ps.length / std::max(idx.max_speed, 1e-4) + 2 * opt.horizon_frames);
-  while (!committed.finished) {
-    if (opt.cancel && opt.cancel->load()) return CancelledError("search cancelled");
-    if (committed.frames > frame_cap) {
-      plan.optimal = false;
-      break;
+  st->frame_cap = std::min(1e6, 4.0 * ps.length / std::max(idx.max_speed, 1e-4) + 2 * opt.horizon_frames);
+  st->progress.push_back(committed.sigma);
+  SummarisePlan(ds, g, plan);
+  TraceCommitted(*st);
+  st->spent_ms = MsSince(t0);
+  plan.search_ms = st->spent_ms;
+  if (committed.finished) st->done = true;
+  return PathPlanner(std::move(st));
+}
+
+bool PathPlanner::done() const { return s_->done; }
+const Plan& PathPlanner::plan() const { return s_->plan; }
+const std::vector<Eigen::Vector2d>& PathPlanner::trajectory() const { return s_->trajectory; }
+const PathConstraint& PathPlanner::path() const { return s_->path; }
+double PathPlanner::progress_at(std::uint32_t index) const {
+  return s_->progress[std::min<std::size_t>(index, s_->progress.size() - 1)];
+}
+
+Status PathPlanner::Step() {
+  PlannerState& st = *s_;
+  if (st.done) return Status::Ok();
+  const auto t0 = Clock::now();
+  PathSearch& ps = st.ps;
+  Plan& plan = st.plan;
+  PathState& committed = st.committed;
+  const SearchOptions& opt = st.opt;
+  if (opt.cancel && opt.cancel->load()) return CancelledError("search cancelled");
+  const auto finish = [&] {
+    st.done = true;
+    plan.optimal = plan.optimal && committed.finished;
+  };
+  if (committed.frames > st.frame_cap) {
+    plan.optimal = false;
+    finish();
+    return Status::Ok();
+  }
+  ps.best = std::numeric_limits<double>::infinity();
+  ps.best_steps.clear();
+  ps.current.clear();
+  ps.out_of_budget = false;
+  ps.truncated = false;
+  ps.cut = false;
+  // Each horizon gets an equal share of what is left of the budget, over the horizons the rest of
+  // the path takes at the behaviours' natural speed (at least one); once the budget is spent, horizons
+  // are greedy (the first leaf of the best-first descent), so the plan completes in about the budget
+  // however the path goes. (A share of the path's length at 60 % of the top speed, at least 1/16,
+  // spends the whole budget in the first 16 horizons of a long path: the 30 s Bandai path is greedy
+  // from 11 s on.) The budget counts work, not time, so the same request gives the same plan under
+  // any load; the wall clock (budget_ms over all horizons) is only a backstop, reported as `cut`.
+  const double horizons_left =
+      std::max(1.0, std::ceil(ps.frames_to_end(committed.sigma) / std::max(1u, opt.commit_frames)));
+  const auto share = [&](std::uint64_t total, std::uint64_t spent) {
+    return spent >= total ? std::uint64_t(0) : static_cast<std::uint64_t>(double(total - spent) / horizons_left);
+  };
+  const bool counted = opt.max_work > 0 || opt.max_expansions > 0;
+  const double left_ms = std::max(0.0, opt.budget_ms - st.spent_ms);
+  // Without a work budget the wall clock is the budget: an equal share of it per horizon (at least 5 ms).
+  const double horizon_ms = counted ? left_ms : std::min(left_ms, std::max(5.0, left_ms / horizons_left));
+  ps.deadline = t0 + std::chrono::microseconds(static_cast<long long>(horizon_ms * 1000));
+  ps.wall_is_backstop = counted;
+  if (opt.max_expansions > 0)
+    ps.expansion_limit = ps.expansions + share(opt.max_expansions, ps.expansions - st.start_expansions);
+  if (opt.max_work > 0) ps.work_limit = ps.work + share(opt.max_work, ps.work - st.start_work);
+  PathState root = committed;
+  root.frames = 0;
+  {
+    PathSearch::Node tree;
+    for (int k = 0;; ++k) {
+      ps.lds_limited = false;
+      ps.current.clear();
+      ps.expand(root, opt.horizon_frames, k, tree);
+      if (ps.out_of_budget || ps.cancelled || !ps.lds_limited) break;
     }
-    ps.best = std::numeric_limits<double>::infinity();
-    ps.best_steps.clear();
-    ps.current.clear();
-    ps.out_of_budget = false;
-    ps.truncated = false;
-    // Each horizon gets an equal share of what is left of the budget, over the horizons the rest of
-    // the path takes at the behaviours' natural speed (at least one), and never runs past the whole
-    // search's deadline; once the budget is spent, horizons are greedy (the first leaf of the
-    // best-first descent), so the plan completes in about the budget however the path goes. (A
-    // share of the path's length at 60 % of the top speed, at least 1/16, spends the whole budget in
-    // the first 16 horizons of a long path: the 30 s Bandai path is greedy from 11 s on.)
-    const double horizons_left =
-        std::max(1.0, std::ceil(ps.frames_to_end(committed.sigma) / std::max(1u, opt.commit_frames)));
-    const auto share = [&](std::uint64_t total, std::uint64_t spent) {
-      return spent >= total ? std::uint64_t(0) : static_cast<std::uint64_t>(double(total - spent) / horizons_left);
-    };
-    const double elapsed_ms = MsSince(t0);
-    const double horizon_ms = std::max(5.0, (opt.budget_ms - elapsed_ms) / horizons_left);
-    ps.deadline =
-        std::min(Clock::now() + std::chrono::microseconds(static_cast<long long>(horizon_ms * 1000)), search_deadline);
-    if (opt.max_expansions > 0)
-      ps.expansion_limit = ps.expansions + share(opt.max_expansions, ps.expansions - start_expansions);
-    if (opt.max_work > 0) ps.work_limit = ps.work + share(opt.max_work, ps.work - start_work);
-    PathState root = committed;
-    root.frames = 0;
-    {
-      PathSearch::Node tree;
-      for (int k = 0;; ++k) {
-        ps.lds_limited = false;
-        ps.current.clear();
-        ps.expand(root, opt.horizon_frames, k, tree);
-        if (ps.out_of_budget || ps.cancelled || !ps.lds_limited) break;
-      }
-    }
-    if (ps.cancelled) return CancelledError("search cancelled");
-    if (ps.out_of_budget || ps.truncated) plan.optimal = false;
-    if (ps.best_steps.empty()) {
-      // Nothing playable (an acyclic clip's end without transitions): stop with what we have.
-      plan.optimal = false;
-      break;
-    }
+  }
+  if (ps.cancelled) return CancelledError("search cancelled");
+  if (ps.out_of_budget || ps.truncated) plan.optimal = false;
+  if (ps.cut && ps.wall_is_backstop) plan.cut = true;
+  if (ps.best_steps.empty()) {
+    // Nothing playable (an acyclic clip's end without transitions): stop with what we have.
+    plan.optimal = false;
+    finish();
+  } else {
     // Commit whole steps up to commit_frames.
     std::uint32_t frames = 0;
     const std::uint32_t total_before = committed.frames;
-    for (const PlanStep& st : ps.best_steps) {
+    for (const PlanStep& step : ps.best_steps) {
       std::vector<PlanStep> one;
-      if (st.kind == StepKind::kOriginal) {
+      if (step.kind == StepKind::kOriginal) {
         ps.play(committed, 1, one);
       } else {
-        ps.transition(committed, static_cast<std::size_t>(st.edge), one);
+        ps.transition(committed, static_cast<std::size_t>(step.edge), one);
       }
       plan.steps.insert(plan.steps.end(), one.begin(), one.end());
-      frames += st.frames;
+      for (const PlanStep& o : one) st.progress.insert(st.progress.end(), o.frames, committed.sigma);
+      frames += step.frames;
       if (frames >= opt.commit_frames || committed.finished) break;
     }
     committed.frames = total_before + frames;
+    if (committed.finished) finish();
   }
   plan.expansions = ps.expansions;
   plan.work = ps.work;
-  plan.search_ms = MsSince(t0);
-  plan.requested.clear();
-  for (const auto& p : path.points) plan.requested.emplace_back(p.x(), p.z());
-  SummarisePlan(ds, g, plan);
-  // Achieved path error over every output frame, measured the same way as in the search.
-  std::vector<std::uint32_t> clips;
-  const auto traj = PlanRootTrajectory(g, idx, plan, &clips);
-  double sigma = 0, sum = 0, mx = 0;
-  plan.label_mismatch_frames = 0;
-  for (std::size_t k = 0; k < traj.size(); ++k) {
-    // Deviation: distance to the polyline near the plan's own progress (its travelled arc length).
-    if (k > 0) sigma += (traj[k] - traj[k - 1]).norm();
-    double e = 0;
-    ps.floor.project(traj[k], std::max(0.0, sigma - 2.0), sigma + 2.0, &e);
-    sum += e;
-    mx = std::max(mx, e);
-    const int l = ps.required_label(sigma);
-    if (l >= 0 && !idx.clip_has_label[l][clips[k]]) ++plan.label_mismatch_frames;
-  }
-  plan.path_error_mean_m = traj.empty() ? 0 : sum / traj.size();
-  plan.path_error_max_m = mx;
-  if (!committed.finished) plan.optimal = false;
-  plan.path_remaining_m = committed.finished ? 0.0 : std::max(0.0, ps.length - committed.sigma);
-  return plan;
+  SummarisePlan(*st.ds, ps.g, plan);
+  TraceCommitted(st);
+  st.spent_ms += MsSince(t0);
+  plan.search_ms = st.spent_ms;
+  return Status::Ok();
+}
+
+StatusOr<Plan> PlanPath(const Dataset& ds, const BuiltGraph& g, const SynthesisIndex& idx, const PathConstraint& path,
+                        const SearchOptions& opt) {
+  ESSGRAPH_ASSIGN_OR_RETURN(PathPlanner planner, PathPlanner::Create(ds, g, idx, path, opt));
+  while (!planner.done()) ESSGRAPH_RETURN_IF_ERROR(planner.Step());
+  return planner.plan();
 }
 
 }  // namespace essgraph

@@ -9,18 +9,13 @@ double BlendWeight(std::uint32_t t, std::uint32_t L) {
   return x * x * (3 - 2 * x);
 }
 
-std::vector<Eigen::Vector2d> PlanRootTrajectory(const BuiltGraph& g, const SynthesisIndex& idx, const Plan& plan,
-                                                std::vector<std::uint32_t>* clip_per_frame) {
-  std::vector<Eigen::Vector2d> out;
-  if (clip_per_frame) clip_per_frame->clear();
-  FloorMotion w = plan.start_motion;
-  out.push_back(w.apply(idx.root[plan.start]));
-  if (clip_per_frame) clip_per_frame->push_back(idx.clip_of[plan.start]);
-  for (const PlanStep& s : plan.steps) {
+void AppendRootTrajectory(const BuiltGraph& g, const SynthesisIndex& idx, std::span<const PlanStep> steps,
+                          FloorMotion& w, std::vector<Eigen::Vector2d>& out, std::vector<std::uint32_t>* clips) {
+  for (const PlanStep& s : steps) {
     if (s.kind == StepKind::kOriginal) {
       w = w.then(idx.successor_motion[s.from]);
       out.push_back(w.apply(idx.root[s.to]));
-      if (clip_per_frame) clip_per_frame->push_back(idx.clip_of[s.to]);
+      if (clips) clips->push_back(idx.clip_of[s.to]);
       continue;
     }
     const FloorMotion target = w.then(idx.edge_motion[s.edge]);
@@ -29,11 +24,35 @@ std::vector<Eigen::Vector2d> PlanRootTrajectory(const BuiltGraph& g, const Synth
     for (std::uint32_t t = 1; t <= L; ++t) {
       const double lam = BlendWeight(t, L);
       out.push_back((1 - lam) * w.apply(idx.root[warp[t - 1].src]) + lam * target.apply(idx.root[warp[t - 1].dst]));
-      if (clip_per_frame) clip_per_frame->push_back(idx.clip_of[lam < 0.5 ? warp[t - 1].src : warp[t - 1].dst]);
+      if (clips) clips->push_back(idx.clip_of[lam < 0.5 ? warp[t - 1].src : warp[t - 1].dst]);
     }
     w = target;
   }
+}
+
+std::vector<Eigen::Vector2d> PlanRootTrajectory(const BuiltGraph& g, const SynthesisIndex& idx, const Plan& plan,
+                                                std::vector<std::uint32_t>* clip_per_frame) {
+  std::vector<Eigen::Vector2d> out;
+  if (clip_per_frame) clip_per_frame->clear();
+  FloorMotion w = plan.start_motion;
+  out.push_back(w.apply(idx.root[plan.start]));
+  if (clip_per_frame) clip_per_frame->push_back(idx.clip_of[plan.start]);
+  AppendRootTrajectory(g, idx, plan.steps, w, out, clip_per_frame);
   return out;
+}
+
+PlanPrefix PlanPrefixAt(const SynthesisIndex& idx, const Plan& plan, std::uint32_t min_frames) {
+  PlanPrefix p;
+  p.node = plan.start;
+  p.w = plan.start_motion;
+  for (const PlanStep& s : plan.steps) {
+    if (p.frames >= min_frames) break;
+    p.w = p.w.then(s.kind == StepKind::kOriginal ? idx.successor_motion[s.from] : idx.edge_motion[s.edge]);
+    p.node = s.to;
+    p.frames += s.frames;
+    ++p.steps;
+  }
+  return p;
 }
 
 void SummarisePlan(const Dataset& ds, const BuiltGraph& g, Plan& plan) {

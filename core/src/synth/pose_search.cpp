@@ -14,7 +14,7 @@ using synth_internal::Clock;
 using synth_internal::MsSince;
 
 StatusOr<Plan> PlanPoses(const Dataset& ds, const BuiltGraph& g, const SynthesisIndex& idx, const PoseConstraint& poses,
-                         const SearchOptions& opt) {
+                         const SearchOptions& opt, std::optional<std::uint32_t> start) {
   if (poses.poses.empty()) return InvalidArgumentError("poses: nothing to reach");
   for (const PoseTarget& t : poses.poses)
     if (t.frame < 0 || t.frame >= idx.n) return InvalidArgumentError("poses: unresolved or out-of-range frame");
@@ -25,7 +25,9 @@ StatusOr<Plan> PlanPoses(const Dataset& ds, const BuiltGraph& g, const Synthesis
   const long long slack = std::max<long long>(30, tol);  // how far past the window a late arrival may go
   Plan plan;
   plan.optimal = true;
-  std::uint32_t current = kNoNode;  // kNoNode: free start
+  if (start && *start >= idx.n) return InvalidArgumentError("poses: start frame out of range");
+  std::uint32_t current = start.value_or(kNoNode);  // kNoNode: free start
+  if (start) plan.start = *start;
   std::uint64_t expanded = 0;
   long long now = 0;  // frames output so far, minus one (frame index of `current`)
   constexpr float kInf = std::numeric_limits<float>::infinity();

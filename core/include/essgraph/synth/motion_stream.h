@@ -55,6 +55,9 @@ class MotionStream {
   /// (source, placement, edge and step) is filled: a caller that caches encodings synthesises a
   /// blended frame only on a miss, with TransitionFrameLocal.
   StatusOr<StreamFrame> Next(bool positions = true);
+  /// Replaces the plan by one that agrees with it on every step the stream has started (a live plan
+  /// that grew, or was replanned past the frames produced). INVALID_ARGUMENT otherwise.
+  Status SetPlan(Plan plan);
   /// Skips ahead to output frame `index` (cheap: placements only, no synthesis). \pre index >= next_index().
   Status SkipTo(std::uint32_t index);
 

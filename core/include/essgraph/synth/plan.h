@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cstdint>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -53,6 +54,9 @@ struct Plan {
   double timing_error_max_frames = 0;       ///< pose constraints: worst |arrival - requested|
   std::vector<double> timing_error_frames;  ///< per pose target
   bool optimal = false;                     ///< the search finished within its budget (see docs/synthesis.md)
+  /// The wall-clock backstop (SearchOptions::budget_ms) ended a search before its work budget: only
+  /// then can the same request give another plan on another machine or under another load.
+  bool cut = false;
   double search_ms = 0;
   std::uint64_t expansions = 0;
   std::uint64_t work = 0;  ///< path search: frames scored (SearchOptions::max_work's unit)
@@ -61,7 +65,9 @@ struct Plan {
 };
 
 struct SearchOptions {
-  double budget_ms = 2000;  ///< wall-clock budget for the whole search
+  /// Wall clock for the whole search: the budget when no work budget is set (then the plan depends on
+  /// the machine and its load), else only a backstop (Plan::cut says when it fired).
+  double budget_ms = 2000;
   /// Path search: a work budget, in search-node expansions (0: none). Unlike the wall clock it does
   /// not depend on the machine or its load, so the same request gives the same plan everywhere; with
   /// both set, whichever ends first ends the search. Pose plans are exact and ignore it.
@@ -105,12 +111,13 @@ inline constexpr double kSearchWorkPerMs = 20000;
 
 /// Search options for a budget of `ms` milliseconds as a deterministic work budget: max_work =
 /// kSearchWorkPerMs x ms, so the same request gives the same plan on any machine and under any load;
-/// the wall clock (2 ms + 50 ms) only stops a search on a machine far slower or busier than the
-/// reference. Both essgraph synth and the service use it, so their plans agree.
+/// the wall clock (10 ms + 1 s of search time) only stops a search on a machine many times slower or
+/// busier than the reference, and says so (Plan::cut). Both essgraph synth and the service use it, so
+/// their plans agree.
 inline SearchOptions SearchOptionsForBudget(double ms) {
   SearchOptions o;
   o.max_work = static_cast<std::uint64_t>(std::max(1.0, ms * kSearchWorkPerMs));
-  o.budget_ms = 2 * ms + 50;
+  o.budget_ms = 10 * ms + 1000;
   return o;
 }
 
@@ -120,6 +127,22 @@ void SummarisePlan(const Dataset& ds, const BuiltGraph& g, Plan& plan);
 /// The world root position (x, z) of every output frame of a plan, and the label each frame shows.
 std::vector<Eigen::Vector2d> PlanRootTrajectory(const BuiltGraph& g, const SynthesisIndex& idx, const Plan& plan,
                                                 std::vector<std::uint32_t>* clip_per_frame = nullptr);
+
+/// Appends the world root (x, z) of the frames of `steps` to `out` (and their clips to `clips`), `w`
+/// being the placement of the clip before the first step; leaves `w` at the placement after the last.
+void AppendRootTrajectory(const BuiltGraph& g, const SynthesisIndex& idx, std::span<const PlanStep> steps,
+                          FloorMotion& w, std::vector<Eigen::Vector2d>& out, std::vector<std::uint32_t>* clips);
+
+/// The shortest prefix of a plan that has at least `min_frames` output frames and ends on a step
+/// boundary (a transition is never cut), or the whole plan: how many steps and frames it keeps, and the
+/// frame and clip placement it ends on (where a continuation starts: PlanContinuation).
+struct PlanPrefix {
+  std::size_t steps = 0;
+  std::uint32_t frames = 1;
+  std::uint32_t node = 0;
+  FloorMotion w;
+};
+PlanPrefix PlanPrefixAt(const SynthesisIndex& idx, const Plan& plan, std::uint32_t min_frames);
 
 /// Blend weight of step t = 1..L of a transition: smoothstep(t / L), so the last frame is the target.
 double BlendWeight(std::uint32_t t, std::uint32_t L);
