@@ -10,33 +10,9 @@
 # --- grpc.health.v1 stubs ----------------------------------------------------------------------------
 # Neither libgrpc++-dev nor grpc-proto ships generated C++ for the health service (the server side uses
 # grpc::EnableDefaultHealthCheckService, which carries its own upb copy), so the client generates them
-# from grpc-proto's health.proto (Debian package grpc-proto, listed in scripts/packages.txt). Kept in
-# its own small target so nothing else links two copies of the descriptor by accident.
-find_path(ESSGRAPH_GRPC_PROTO_DIR grpc/health/v1/health.proto
-          HINTS /usr/share/grpc-proto /usr/include /usr/local/share/grpc-proto
-          DOC "Folder holding grpc/health/v1/health.proto (Debian: grpc-proto)")
-if(NOT ESSGRAPH_GRPC_PROTO_DIR)
-  message(FATAL_ERROR "grpc/health/v1/health.proto not found: install the Debian package grpc-proto "
-                      "or set ESSGRAPH_GRPC_PROTO_DIR")
-endif()
-# protoc is run directly: CMake 3.25's protobuf_generate names its outputs relative to the current
-# source folder, which breaks for a .proto outside the source tree.
-set(ESSGRAPH_HEALTH_GEN_DIR ${CMAKE_CURRENT_BINARY_DIR}/gen)
-set(ESSGRAPH_HEALTH_PROTO ${ESSGRAPH_GRPC_PROTO_DIR}/grpc/health/v1/health.proto)
-set(ESSGRAPH_HEALTH_OUT ${ESSGRAPH_HEALTH_GEN_DIR}/grpc/health/v1)
-file(MAKE_DIRECTORY ${ESSGRAPH_HEALTH_GEN_DIR})
-add_custom_command(
-  OUTPUT ${ESSGRAPH_HEALTH_OUT}/health.pb.h ${ESSGRAPH_HEALTH_OUT}/health.pb.cc
-         ${ESSGRAPH_HEALTH_OUT}/health.grpc.pb.h ${ESSGRAPH_HEALTH_OUT}/health.grpc.pb.cc
-  COMMAND protobuf::protoc --cpp_out=${ESSGRAPH_HEALTH_GEN_DIR} --grpc_out=${ESSGRAPH_HEALTH_GEN_DIR}
-          "--plugin=protoc-gen-grpc=$<TARGET_FILE:gRPC::grpc_cpp_plugin>"
-          -I ${ESSGRAPH_GRPC_PROTO_DIR} ${ESSGRAPH_HEALTH_PROTO}
-  DEPENDS ${ESSGRAPH_HEALTH_PROTO} protobuf::protoc gRPC::grpc_cpp_plugin
-  COMMENT "Generating the grpc.health.v1 C++ stubs"
-  VERBATIM)
-add_library(essgraph_client_health STATIC ${ESSGRAPH_HEALTH_OUT}/health.pb.cc ${ESSGRAPH_HEALTH_OUT}/health.grpc.pb.cc)
-target_include_directories(essgraph_client_health PUBLIC $<BUILD_INTERFACE:${ESSGRAPH_HEALTH_GEN_DIR}>)
-target_link_libraries(essgraph_client_health PUBLIC protobuf::libprotobuf gRPC::grpc++)
+# from grpc-proto's health.proto (essgraph_grpc_proto_library, proto/CMakeLists.txt). Kept in its own
+# small target so nothing else links two copies of the descriptor by accident.
+essgraph_grpc_proto_library(essgraph_client_health grpc/health/v1/health.proto)
 
 # --- essgraph_client_common ----------------------------------------------------------------------------
 # What essgraph-client and essgraph-load share: status names, channel helpers (client_common) and the
