@@ -6,6 +6,8 @@
 
 #include <thread>
 
+#include "reflection_v1.h"
+
 namespace essgraph::server {
 
 StatusOr<std::unique_ptr<EssGraphServer>> EssGraphServer::Start(const ServerOptions& opt) {
@@ -18,6 +20,7 @@ StatusOr<std::unique_ptr<EssGraphServer>> EssGraphServer::Start(const ServerOpti
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
+  AddReflectionV1(builder);  // grpc.reflection.v1 beside the v1alpha plugin
   builder.AddListeningPort(opt.listen, grpc::InsecureServerCredentials(), &s->port_);
   builder.SetMaxReceiveMessageSize(opt.max_request_bytes);
   if (opt.max_connection_age_s > 0) {
