@@ -100,6 +100,7 @@ add_executable(essgraph_e2e_tests
   e2e/server_e2e_test.cpp
   e2e/cache_test.cpp
   e2e/process_test.cpp
+  e2e/reflection_test.cpp
   e2e/shutdown_test.cpp
   e2e/slow_reader_test.cpp
   e2e/wire_golden_test.cpp)

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <grpcpp/grpcpp.h>
+#include <gtest/gtest.h>
 
 #include <chrono>
 #include <filesystem>
@@ -76,5 +77,27 @@ inline v1::SynthesizeRequest WalkRequest(double length) {
 inline std::shared_ptr<grpc::Channel> ChannelTo(const EssGraphServer& s, const grpc::ChannelArguments& args = {}) {
   return grpc::CreateCustomChannel("127.0.0.1:" + std::to_string(s.port()), grpc::InsecureChannelCredentials(), args);
 }
+
+/// Base of a test suite that shares one seeded server (StartSeededServer with `Suite::Options()`, by
+/// default ServerOptions()) and a channel to it, from before the suite's first test to after its last.
+template <class Suite>
+class SharedServerTest : public ::testing::Test {
+ public:
+  static ServerOptions Options() { return {}; }
+  static void SetUpTestSuite() {
+    auto s = StartSeededServer(Suite::Options());
+    ASSERT_TRUE(s.ok()) << s.status().ToString();
+    server_ = std::move(*s);
+    channel_ = ChannelTo(*server_);
+  }
+  static void TearDownTestSuite() {
+    channel_.reset();
+    server_.reset();
+  }
+
+ protected:
+  inline static std::unique_ptr<EssGraphServer> server_;
+  inline static std::shared_ptr<grpc::Channel> channel_;
+};
 
 }  // namespace essgraph::server::inproc
