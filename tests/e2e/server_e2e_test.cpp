@@ -13,10 +13,17 @@
 #include "essgraph/synth/motion_stream.h"
 #include "essgraph/v1/essgraph.grpc.pb.h"
 #include "in_process_server.h"
+#include "stream_util.h"
 #include "synth_session.h"
 
 namespace essgraph::server {
 namespace {
+
+using e2e::Decode;
+using e2e::Place;
+using e2e::Receive;
+using e2e::Received;
+using e2e::Start;
 
 class ServerE2E : public ::testing::Test {
  protected:
@@ -61,38 +68,6 @@ v1::SynthesizeRequest WalkThenRunRequest() {
   p->set_speed_mps(1.5);
   r.set_search_budget_ms(10000);
   return r;
-}
-
-struct Received {
-  v1::Header header;
-  std::vector<v1::Frame> frames;
-  grpc::Status status;
-};
-
-Received Receive(v1::EssGraph::Stub& stub, const v1::SynthesizeRequest& req) {
-  Received r;
-  grpc::ClientContext ctx;
-  auto reader = stub.Synthesize(&ctx, req);
-  v1::SynthesizeResponse msg;
-  if (reader->Read(&msg)) {
-    EXPECT_TRUE(msg.has_header());
-    r.header = msg.header();
-    while (reader->Read(&msg)) {
-      EXPECT_TRUE(msg.has_frame());
-      r.frames.push_back(msg.frame());
-    }
-  }
-  r.status = reader->Finish();
-  return r;
-}
-
-essgraph::Status Start(codec::FrameStreamDecoder& dec, const v1::Header& h) {
-  return dec.Start(codec::FrameEncoding(h.encoding().encoding()), h.vertex_count(), h.grid_step_m());
-}
-
-essgraph::Status Decode(codec::FrameStreamDecoder& dec, const v1::Frame& f, std::vector<float>* xyz) {
-  return dec.Decode(std::span(reinterpret_cast<const std::uint8_t*>(f.draco().data()), f.draco().size()), f.keyframe(),
-                    f.delta_order(), xyz);
 }
 
 /// Decodes every frame in order: local positions, and the grids (temporal grid only).
@@ -140,15 +115,6 @@ PlanFrames PlanFramesOf(const ServingDataset& sd, const v1::SynthesizeRequest& r
     out.world.push_back(std::move(w->positions));
   }
   return out;
-}
-
-void Place(const v1::Placement& p, std::vector<float>& xyz) {  // as the clients do (frame_output.cpp)
-  const double c = std::cos(p.yaw_rad()), s = std::sin(p.yaw_rad());
-  for (std::size_t i = 0; i + 2 < xyz.size(); i += 3) {
-    const double x = xyz[i], z = xyz[i + 2];
-    xyz[i] = float(c * x + s * z + p.x_m());
-    xyz[i + 2] = float(-s * x + c * z + p.z_m());
-  }
 }
 
 TEST_F(ServerE2E, ListsTheBuiltinDatasetReady) {
