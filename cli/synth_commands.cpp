@@ -168,6 +168,7 @@ void RegisterSynthCommands(CLI::App& app) {
                          {"timing_error_frames", p.timing_error_frames},
                          {"timing_error_max_frames", p.timing_error_max_frames},
                          {"optimal", p.optimal},
+                         {"cut", p.cut},
                          {"search_ms", p.search_ms},
                          {"expansions", p.expansions},
                          {"synthesis_ms", synth_ms},

@@ -77,7 +77,7 @@ TEST(AcrossProcesses, StreamedClipEqualsTheOfflineClipWithinTheQuantisationBound
   ASSERT_TRUE(server.WaitReady()) << "see " << server.log();
   const fs::path path = kExamples / "walk_then_run.json";
   // Budgets are work budgets (SearchOptionsForBudget), so both sides make the same plan for the same
-  // budget; a large one also keeps the wall-clock backstop (2x + 50 ms) out of reach on a loaded
+  // budget; a large one also keeps the wall-clock backstop (10x + 1 s) out of reach on a loaded
   // machine. The plans are checked to be equal below.
   const std::string budget = " --budget-ms 10000";
   const fs::path streamed = dir / "streamed", offline = dir / "offline";
