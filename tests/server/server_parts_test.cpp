@@ -139,6 +139,28 @@ TEST(PlanPool, OneThreadRunsJobsInSubmissionOrder) {
   for (int i = 0; i < 20; ++i) EXPECT_EQ(order[i], i);
 }
 
+TEST(PlanPool, RunsTheEarliestDeadlineFirst) {
+  std::vector<int> order;
+  std::mutex m;
+  std::mutex gate;
+  gate.lock();
+  {
+    PlanPool pool(1);
+    pool.Submit([&] { std::lock_guard<std::mutex> hold(gate); });  // keeps the worker busy while we queue
+    const auto now = PlanPool::Clock::now();
+    for (int i = 0; i < 10; ++i)
+      pool.Submit(
+          [&, i] {
+            std::lock_guard<std::mutex> lock(m);
+            order.push_back(i);
+          },
+          now + std::chrono::milliseconds(10 * (10 - i)));  // later submissions are needed sooner
+    gate.unlock();
+  }
+  ASSERT_EQ(order.size(), 10u);
+  for (int i = 0; i < 10; ++i) EXPECT_EQ(order[i], 9 - i);
+}
+
 TEST(PlanPool, RunsJobsConcurrentlyAndReportsWhatIsRunning) {
   PlanPool pool(2);
   std::atomic<int> inside{0}, most{0};

@@ -258,6 +258,80 @@ TEST(Synthesis, WorkBudgetGivesTheSamePlanEveryTime) {
   EXPECT_FALSE(plans[0].optimal) << "1600 expansions do not finish this search";
 }
 
+TEST(Synthesis, APlannerSteppedHorizonByHorizonIsPlanPath) {
+  const auto& f = BuiltinFixture::Get();
+  auto path = ParsePathJson(R"({"points": [[0,0,0],[0,0,4],[2.5,0,8]],
+      "behaviours": [{"label": "walk", "from_m": 0, "to_m": 4}, {"label": "run", "from_m": 4, "to_m": 9}]})");
+  ASSERT_TRUE(path.ok());
+  const SearchOptions so = SearchOptionsForBudget(20);
+  auto whole = PlanPath(f.ds, f.g, f.idx, *path, so);
+  ASSERT_TRUE(whole.ok());
+  auto planner = PathPlanner::Create(f.ds, f.g, f.idx, *path, so);
+  ASSERT_TRUE(planner.ok());
+  std::uint32_t frames = planner->plan().frames;
+  int horizons = 0;
+  while (!planner->done()) {
+    ASSERT_TRUE(planner->Step().ok());
+    EXPECT_GT(planner->plan().frames, frames) << "every horizon commits frames";
+    frames = planner->plan().frames;
+    ASSERT_EQ(planner->trajectory().size(), frames) << "a root position per committed frame";
+    ++horizons;
+  }
+  EXPECT_GT(horizons, 3);
+  const Plan& p = planner->plan();
+  EXPECT_EQ(p.frames, whole->frames);
+  EXPECT_EQ(p.cost, whole->cost);
+  EXPECT_EQ(p.expansions, whole->expansions);
+  EXPECT_EQ(p.path_error_mean_m, whole->path_error_mean_m);
+  EXPECT_EQ(p.label_mismatch_frames, whole->label_mismatch_frames);
+  EXPECT_EQ(p.optimal, whole->optimal);
+  EXPECT_FALSE(p.cut);
+  ASSERT_EQ(p.steps.size(), whole->steps.size());
+  for (std::size_t k = 0; k < p.steps.size(); ++k) EXPECT_EQ(p.steps[k].edge, whole->steps[k].edge);
+  const auto traj = PlanRootTrajectory(f.g, f.idx, *whole);
+  for (std::size_t k = 0; k < traj.size(); ++k) EXPECT_EQ(planner->trajectory()[k], traj[k]);
+}
+
+TEST(Synthesis, AContinuationStartsWhereThePrefixEnds) {
+  const auto& f = BuiltinFixture::Get();
+  auto path = ParsePathJson(R"({"points": [[0,0,0],[0,0,6]]})");
+  ASSERT_TRUE(path.ok());
+  auto plan = PlanPath(f.ds, f.g, f.idx, *path, SearchOptionsForBudget(20));
+  ASSERT_TRUE(plan.ok());
+  const PlanPrefix cut = PlanPrefixAt(f.idx, *plan, 30);
+  EXPECT_GE(cut.frames, 30u);
+  Plan prefix = *plan;
+  prefix.steps.resize(cut.steps);
+  SummarisePlan(f.ds, f.g, prefix);
+  EXPECT_EQ(prefix.frames, cut.frames);
+  const auto before = PlanRootTrajectory(f.g, f.idx, prefix);
+  // On a metre, then bear off to one side (a steering path starts where the character is, the way it
+  // goes): the continuation's frame 0 is the prefix's last frame, where it was.
+  const Eigen::Vector2d at = before.back();
+  auto point = [](double x, double z) { return "[" + std::to_string(x) + ",0," + std::to_string(z) + "]"; };
+  auto turn = ParsePathJson("{\"points\": [" + point(at.x(), at.y()) + "," + point(at.x(), at.y() + 1) + "," +
+                            point(at.x() + 1.5, at.y() + 3) + "]}");
+  ASSERT_TRUE(turn.ok());
+  auto planner =
+      PathPlanner::Create(f.ds, f.g, f.idx, *turn, SearchOptionsForBudget(20), PlanContinuation{cut.node, cut.w});
+  ASSERT_TRUE(planner.ok());
+  EXPECT_EQ(planner->plan().start, cut.node);
+  EXPECT_LT((planner->trajectory()[0] - at).norm(), 1e-9);
+  while (!planner->done()) ASSERT_TRUE(planner->Step().ok());
+  EXPECT_LT(planner->plan().path_error_mean_m, 0.5);
+  // Spliced, the root moves on by an ordinary step.
+  const auto& next = planner->trajectory();
+  ASSERT_GT(next.size(), 2u);
+  EXPECT_LT((next[1] - next[0]).norm(), 0.1);
+  // A pose plan from a fixed start begins there too.
+  PoseConstraint stop;
+  stop.poses.push_back({static_cast<long long>(f.idx.n / 2), "", 1.0});
+  stop.tolerance_s = 1.0;
+  auto poses = PlanPoses(f.ds, f.g, f.idx, stop, {}, cut.node);
+  ASSERT_TRUE(poses.ok()) << poses.status().ToString();
+  EXPECT_EQ(poses->start, cut.node);
+}
+
 TEST(Synthesis, APoseReachableOnlyLateIsReachedWithItsTimingError) {
   // Every frame of the jump, asked 0.1 s after a walk frame (tolerance 0.1 s): some can only be
   // reached by playing much of the jump, later than the 30-frame slack past the window. The closest
