@@ -39,18 +39,27 @@ target_include_directories(essgraph_client_health PUBLIC $<BUILD_INTERFACE:${ESS
 target_link_libraries(essgraph_client_health PUBLIC protobuf::libprotobuf gRPC::grpc++)
 
 # --- essgraph_client_common ----------------------------------------------------------------------------
-# What essgraph-client and essgraph-load share: status names, channel helpers (client_common) and the
-# README's constraint files parsed into requests (constraint_json). Thin like both tools.
+# What essgraph-client and essgraph-load share: status names, channel helpers (client_common), the
+# README's constraint files parsed into requests (constraint_json), frame placement and files
+# (frame_output), and the pieces of live and steered streams: plan updates (live_plan), drive scripts
+# (drive_script), steering geometry (steer_geometry), continuity at takeovers (continuity). Thin like
+# both tools; tests/client links it for the unit tests of these pieces.
 add_library(essgraph_client_common STATIC ${CMAKE_CURRENT_SOURCE_DIR}/client_common.cpp
-                                          ${CMAKE_CURRENT_SOURCE_DIR}/constraint_json.cpp)
+                                          ${CMAKE_CURRENT_SOURCE_DIR}/constraint_json.cpp
+                                          ${CMAKE_CURRENT_SOURCE_DIR}/frame_output.cpp
+                                          ${CMAKE_CURRENT_SOURCE_DIR}/live_plan.cpp
+                                          ${CMAKE_CURRENT_SOURCE_DIR}/drive_script.cpp
+                                          ${CMAKE_CURRENT_SOURCE_DIR}/steer_geometry.cpp
+                                          ${CMAKE_CURRENT_SOURCE_DIR}/continuity.cpp)
 target_include_directories(essgraph_client_common PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>)
 target_link_libraries(essgraph_client_common PUBLIC essgraph::base essgraph::proto gRPC::grpc++
+                      nlohmann_json::nlohmann_json
                       PRIVATE essgraph::constraint_json essgraph_warnings)
 target_compile_features(essgraph_client_common PUBLIC cxx_std_20)
 
 # --- essgraph-client ---------------------------------------------------------------------------------
 add_executable(essgraph-client client_main.cpp info_commands.cpp synth_command.cpp synth_report.cpp
-                               frame_output.cpp)
+                               frame_sink.cpp drive_command.cpp)
 # NEVER essgraph::core here (see the top of this file).
 target_link_libraries(essgraph-client PRIVATE essgraph_client_common essgraph::proto essgraph::codec essgraph_client_health
                       gRPC::grpc++ nlohmann_json::nlohmann_json CLI11::CLI11 essgraph_warnings)

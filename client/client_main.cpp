@@ -12,6 +12,7 @@
 namespace {
 
 using essgraph::client::ConnectionOptions;
+using essgraph::client::DriveArgs;
 using essgraph::client::SynthArgs;
 
 /// The command to run once the command line has parsed (set by the chosen subcommand).
@@ -63,7 +64,31 @@ void AddSynth(CLI::App& app, const ConnectionOptions& conn, Action& action) {
   cmd->add_option("--count", a->count, "frames to receive from --first (default: to the end)");
   cmd->add_option("--budget-ms", a->budget_ms, "plan search budget in milliseconds (default: the server's, 50)")
       ->check(CLI::PositiveNumber);
+  cmd->add_flag("--live", a->live,
+                "stream while planning (SynthesizeRequest.live): frames start after the first horizon, plan updates "
+                "follow");
   cmd->callback([&conn, &action, a] { action = [&conn, a] { return RunSynth(conn, *a); }; });
+}
+
+void AddDrive(CLI::App& app, const ConnectionOptions& conn, Action& action) {
+  auto a = std::make_shared<DriveArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "drive",
+      "a steered live stream (Drive): start along --path, play the --script of timed commands; write frames, "
+      "report.json (with steers and continuity), trajectory.svg");
+  cmd->add_option("--dataset", a->synth.dataset, "dataset name on the server (see `datasets`)")->required();
+  cmd->add_option("--path", a->synth.path_file, "path constraint JSON of the opening request")->required();
+  cmd->add_option("--script", a->script_file,
+                  "drive script JSON: {\"commands\": [{\"at_s\", path | behaviour | "
+                  "poses | stop}]} (docs/client_guide.md)")
+      ->required();
+  cmd->add_option("--out", a->synth.out, "output folder")->required();
+  cmd->add_option("--format", a->synth.format, "obj or ply (default obj)")->check(CLI::IsMember({"obj", "ply"}));
+  cmd->add_option("--bits", a->synth.bits, "quantisation bits per coordinate, 1..20 (default: the server's, 14)")
+      ->check(CLI::Range(1, 20));
+  cmd->add_option("--budget-ms", a->synth.budget_ms, "plan search budget in milliseconds (default: the server's, 50)")
+      ->check(CLI::PositiveNumber);
+  cmd->callback([&conn, &action, a] { action = [&conn, a] { return RunDrive(conn, *a); }; });
 }
 
 }  // namespace
@@ -80,6 +105,7 @@ int main(int argc, char** argv) {
   AddStats(app, conn, action);
   AddHealth(app, conn, action);
   AddSynth(app, conn, action);
+  AddDrive(app, conn, action);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

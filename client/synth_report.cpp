@@ -217,6 +217,10 @@ json ReportJson(const SynthOutcome& o) {
           {"bytes_received", o.stream.bytes_received},
           {"frames_received", o.stream.frames_received},
           {"stream", StreamJson(o)},
+          {"live", h.live()},
+          {"planned_frames", h.live() ? h.planned_frames() : frames},
+          {"plan_updates", o.plan_updates},
+          {"cut", h.cut()},
           {"segments", SegmentsJson(h)}};
 }
 

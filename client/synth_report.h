@@ -28,12 +28,16 @@ struct StreamFigures {
 struct SynthOutcome {
   std::string dataset;  ///< the requested dataset (header.dataset when the server sets it)
   const essgraph::v1::PathConstraint* path = nullptr;  ///< the requested path, or null for poses
-  essgraph::v1::Header header;                         ///< as received
+  /// As received; for a live stream (header.live) with every PlanUpdate applied and, once the stream
+  /// ended, frame_count = frames received and plan_frames = planned_frames (live_plan.h).
+  essgraph::v1::Header header;
   /// Root trajectory on the floor, x0, z0, x1, z1 ...: header.root_trajectory_xz (plan index 0 on),
   /// else the centroids of the decoded world frames (plan index trajectory_first_index on).
   std::vector<double> trajectory_xz;
   std::uint32_t trajectory_first_index = 0;
   StreamFigures stream;
+  std::uint32_t plan_updates = 0;  ///< live streams: PlanUpdate messages applied to `header`
+  bool plan_complete = false;      ///< live streams: a PlanUpdate said the plan is complete
 };
 
 /// The report object (written as report.json, indented by 2).
