@@ -1,7 +1,8 @@
 // essgraph-load: load generator for essgraph-server (issue 6). Opens C concurrent Synthesize streams
 // over K connections for a duration or a number of requests, with a request mix, an optional target
-// rate and ramp, slow readers and cancellers, and reports ok / failed by status code, frames/s, MB/s,
-// time to first frame and frame gaps, and the server's resident memory at start and end.
+// rate and ramp (or a burst: all at once), slow readers and cancellers, live streams, steered Drive
+// streams, and reports ok / failed by status code, frames/s, MB/s, time to first frame and frame gaps,
+// steer latency and continuity at takeovers, and the server's resident memory at start and end.
 //
 // Thin like essgraph-client: the wire contract, the Draco codec (--decode), gRPC, nlohmann_json, CLI11;
 // never essgraph core.
@@ -89,23 +90,45 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   app.add_option("--seed", o.seed, "seed of the random choices (mix entries, cancel points)");
   app.add_flag("--json", o.json, "print the report as JSON on stdout (the table goes to stderr)");
+  app.add_flag("--live", o.live,
+               "live streams (SynthesizeRequest.live): frames while planning, counted to the end of each stream");
+  app.add_flag("--burst", o.burst,
+               "start all C streams at once (no --warmup, --ramp or --rate); one stream per slot unless --duration or "
+               "--requests asks for more");
+  double steer_every = 0;
+  CLI::Option* steer = app.add_option(
+      "--steer-every", steer_every,
+      "steer every stream (Drive RPC; path templates only) every SECONDS of stream time with a new path from "
+      "where the character is; reports steer_ms and continuity_failures");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     const int rc = app.exit(e);
     return rc == 0 ? 0 : 2;
   }
+  if (steer->count() > 0) o.steer_every_s = steer_every;
+  if (o.burst) {
+    for (const char* flag : {"--warmup", "--ramp", "--rate"})
+      if (app.count(flag) > 0) {
+        std::fprintf(stderr, "essgraph-load: --burst starts every stream at once: no %s\n", flag);
+        return 2;
+      }
+  }
   if (o.path_file.empty() && o.poses_file.empty() && o.mix_file.empty()) {
     std::fprintf(stderr, "essgraph-load: no requests: give --path, --poses or --mix\n");
     return 2;
   }
-  if (o.duration_s == 0 && o.requests == 0) o.duration_s = 10;
+  essgraph::load::ResolveDefaults(&o);
   if (grpc::Status st = essgraph::load::ValidateOptions(o); !st.ok()) {
     std::fprintf(stderr, "essgraph-load: %s\n", st.error_message().c_str());
     return 2;
   }
   std::vector<essgraph::load::RequestTemplate> templates;
   if (grpc::Status st = essgraph::load::BuildTemplates(o, &templates); !st.ok()) return Fail(st);
+  if (grpc::Status st = essgraph::load::ValidateTemplates(o, templates); !st.ok()) {
+    std::fprintf(stderr, "essgraph-load: %s\n", st.error_message().c_str());
+    return 2;
+  }
   essgraph::load::LoadResult result;
   if (grpc::Status st = essgraph::load::RunLoad(o, templates, &result); !st.ok()) return Fail(st);
   if (o.json) {

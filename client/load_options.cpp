@@ -1,5 +1,6 @@
 #include "load_options.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -15,8 +16,10 @@ namespace v1 = essgraph::v1;
 using client::InvalidArgument;
 using nlohmann::json;
 
-void ApplyCommon(std::uint32_t frames, std::uint32_t bits, std::uint32_t budget_ms, v1::SynthesizeRequest* req) {
+void ApplyCommon(std::uint32_t frames, std::uint32_t bits, std::uint32_t budget_ms, bool live,
+                 v1::SynthesizeRequest* req) {
   req->mutable_encoding()->set_quantization_bits(bits);  // encoding UNSPECIFIED: the server's default
+  if (live) req->set_live(true);
   if (frames > 0) {
     req->mutable_range()->set_first(0);
     req->mutable_range()->set_count(frames);
@@ -77,7 +80,7 @@ grpc::Status ParseMixEntry(const LoadOptions& opt, const json& e, const fs::path
   const std::uint32_t bits = U32Field(e, "bits", opt.bits, where, &field);
   const std::uint32_t budget = U32Field(e, "budget_ms", opt.budget_ms, where, &field);
   if (!field.ok()) return field;
-  ApplyCommon(frames, bits, budget, &t->request);
+  ApplyCommon(frames, bits, budget, opt.live, &t->request);
   return grpc::Status::OK;
 }
 
@@ -108,7 +111,7 @@ grpc::Status BuildTemplates(const LoadOptions& opt, std::vector<RequestTemplate>
     t.label = "path:" + fs::path(opt.path_file).filename().string();
     t.request.set_dataset(opt.dataset);
     if (grpc::Status st = client::LoadPathFile(opt.path_file, t.request.mutable_path()); !st.ok()) return st;
-    ApplyCommon(opt.frames, opt.bits, opt.budget_ms, &t.request);
+    ApplyCommon(opt.frames, opt.bits, opt.budget_ms, opt.live, &t.request);
     out->push_back(std::move(t));
   }
   if (!opt.poses_file.empty()) {
@@ -116,7 +119,7 @@ grpc::Status BuildTemplates(const LoadOptions& opt, std::vector<RequestTemplate>
     t.label = "poses:" + fs::path(opt.poses_file).filename().string();
     t.request.set_dataset(opt.dataset);
     if (grpc::Status st = client::LoadPosesFile(opt.poses_file, t.request.mutable_poses()); !st.ok()) return st;
-    ApplyCommon(opt.frames, opt.bits, opt.budget_ms, &t.request);
+    ApplyCommon(opt.frames, opt.bits, opt.budget_ms, opt.live, &t.request);
     out->push_back(std::move(t));
   }
   if (!opt.mix_file.empty())
@@ -183,7 +186,56 @@ grpc::Status ValidateOptions(const LoadOptions& opt) {
   if (opt.cancel_random && opt.cancel_after < 0) return InvalidArgument("--cancel-random needs --cancel-after");
   if (!(opt.deadline_s > 0)) return InvalidArgument("--deadline-s must be > 0");
   if (!(opt.sample_interval_s > 0)) return InvalidArgument("--sample-interval must be > 0");
+  if (opt.burst && opt.warmup_s > 0) return InvalidArgument("--burst starts every stream at once: no --warmup");
+  if (opt.burst && opt.ramp_s > 0) return InvalidArgument("--burst starts every stream at once: no --ramp");
+  if (opt.burst && opt.rate > 0) return InvalidArgument("--burst starts every stream at once: no --rate");
+  if (opt.steer_every_s && !(*opt.steer_every_s > 0 && std::isfinite(*opt.steer_every_s)))
+    return InvalidArgument("--steer-every must be a number of seconds > 0");
   return grpc::Status::OK;
+}
+
+void ResolveDefaults(LoadOptions* opt) {
+  if (opt->duration_s > 0 || opt->requests > 0) return;
+  if (opt->burst)
+    opt->requests = opt->concurrency;
+  else
+    opt->duration_s = 10;
+}
+
+grpc::Status ValidateTemplates(const LoadOptions& opt, const std::vector<RequestTemplate>& templates) {
+  if (!opt.steer_every_s) return grpc::Status::OK;
+  for (const RequestTemplate& t : templates)
+    if (!t.request.has_path())
+      return InvalidArgument("--steer-every steers along paths: request '" + t.label + "' is not a path");
+  return grpc::Status::OK;
+}
+
+double PathLength(const v1::PathConstraint& p) {
+  double length = 0;
+  const auto& xyz = p.points_xyz();
+  for (int i = 3; i + 2 < xyz.size(); i += 3) length += std::hypot(xyz[i] - xyz[i - 3], xyz[i + 2] - xyz[i - 1]);
+  for (int i = 1; i < p.points_size(); ++i)
+    length += std::hypot(p.points(i).x() - p.points(i - 1).x(), p.points(i).z() - p.points(i - 1).z());
+  return length;
+}
+
+v1::PathConstraint SteerPath(const v1::PathConstraint& tmpl, double travelled_m, const client::CharacterFrame& frame,
+                             double turn_rad, double min_length_m) {
+  const double length = std::max(min_length_m, PathLength(tmpl) - travelled_m);
+  std::vector<double> xyz = client::LocalArc(length, turn_rad);
+  client::LocalToWorld(frame, xyz);
+  v1::PathConstraint p;
+  p.mutable_points_xyz()->Add(xyz.begin(), xyz.end());
+  for (const v1::BehaviourInterval& b : tmpl.behaviours()) {
+    const double from = std::max(0.0, b.from_m() - travelled_m), to = std::min(length, b.to_m() - travelled_m);
+    if (!(to > from)) continue;
+    v1::BehaviourInterval* nb = p.add_behaviours();
+    nb->set_label(b.label());
+    nb->set_from_m(from);
+    nb->set_to_m(to);
+  }
+  p.set_speed_mps(tmpl.speed_mps());
+  return p;
 }
 
 }  // namespace essgraph::load

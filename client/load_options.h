@@ -5,10 +5,12 @@
 #include <grpcpp/support/status.h>
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "essgraph/v1/essgraph.pb.h"
+#include "steer_geometry.h"
 
 namespace essgraph::load {
 
@@ -50,7 +52,17 @@ struct LoadOptions {
   double sample_interval_s = 1;  ///< timeline sampling period
   std::uint64_t seed = 1;        ///< random choices (mix entries, cancel points)
   bool json = false;             ///< JSON on stdout (the table then goes to stderr)
+
+  bool live = false;   ///< set SynthesizeRequest.live on every request (frames counted to the end of the stream)
+  bool burst = false;  ///< all C streams start at once (no ramp, no warm-up, no --rate); see ResolveDefaults
+  /// Steer every stream (the Drive RPC instead of Synthesize) this many seconds of stream time apart
+  /// with a new path from where the character is (SteerPath); absent: no steering. Must be > 0.
+  std::optional<double> steer_every_s;
 };
+
+/// What the options leave open: without --duration and --requests, a burst runs exactly one stream per
+/// slot (requests = C) and anything else 10 s (duration_s = 10).
+void ResolveDefaults(LoadOptions* opt);
 
 /// One kind of request of the mix.
 struct RequestTemplate {
@@ -68,7 +80,23 @@ grpc::Status BuildTemplates(const LoadOptions& opt, std::vector<RequestTemplate>
 /// targets' times are scaled by 0.85 + 0.3 u3. Same constraint kind, same dataset, a different plan.
 essgraph::v1::SynthesizeRequest VaryRequest(const essgraph::v1::SynthesizeRequest& t, double u1, double u2, double u3);
 
-/// Checks the combination of options (counts, fractions); INVALID_ARGUMENT otherwise.
+/// Checks the combination of options (counts, fractions, --burst without --warmup / --ramp / --rate,
+/// --steer-every > 0); INVALID_ARGUMENT otherwise.
 grpc::Status ValidateOptions(const LoadOptions& opt);
+
+/// Checks the templates against the options: with --steer-every every template must be a path (it is
+/// the opening request of a Drive stream); INVALID_ARGUMENT naming the first that is not.
+grpc::Status ValidateTemplates(const LoadOptions& opt, const std::vector<RequestTemplate>& templates);
+
+/// Horizontal length of a path (metres; either point form).
+double PathLength(const essgraph::v1::PathConstraint& p);
+
+/// The path of a --steer-every command: an arc from the character (`frame`, client/steer_geometry.h)
+/// as long as what remains of the template path after `travelled_m` (at least `min_length_m`), turning
+/// by `turn_rad` over its length (positive: left), points every 0.5 m in world coordinates; the
+/// template's behaviours shifted back by `travelled_m` and clipped to the arc (those that end before are
+/// dropped), its speed kept.
+essgraph::v1::PathConstraint SteerPath(const essgraph::v1::PathConstraint& tmpl, double travelled_m,
+                                       const client::CharacterFrame& frame, double turn_rad, double min_length_m = 2);
 
 }  // namespace essgraph::load

@@ -52,7 +52,12 @@ json GroupJson(const GroupStats& g, double s) {
           {"header_ms", HistJson(g.header)},
           {"plan_search_ms", HistJson(g.plan)},
           {"fail_ms", HistJson(g.fail_time)},
-          {"stream_fps", FpsJson(g.stream_fps)}};
+          {"stream_fps", FpsJson(g.stream_fps)},
+          {"steer_ms", HistJson(g.steer)},
+          {"steers", g.steers},
+          {"steers_refused", g.steers_refused},
+          {"takeovers_checked", g.takeovers_checked},
+          {"continuity_failures", g.continuity_failures}};
 }
 
 json OrNull(std::int64_t v) { return v >= 0 ? json(v) : json(nullptr); }
@@ -110,7 +115,10 @@ json ResultJson(const LoadResult& r) {
                   {"decode", o.decode},
                   {"vary", o.vary},
                   {"window_kb", o.window_kb},
-                  {"seed", o.seed}};
+                  {"seed", o.seed},
+                  {"live", o.live},
+                  {"burst", o.burst},
+                  {"steer_every_s", o.steer_every_s ? json(*o.steer_every_s) : json(nullptr)}};
   j["rss_source"] = r.rss_source;
   j["rss_start_bytes"] = OrNull(r.start.rss_bytes);
   j["rss_end_bytes"] = OrNull(r.end.rss_bytes);
@@ -159,6 +167,9 @@ void PrintTable(std::FILE* out, const LoadResult& r) {
   std::fprintf(out, "essgraph-load: %s, %u streams over %u connections, %.1f s measured", o.server.c_str(),
                o.concurrency, o.connections, s);
   if (o.warmup_s > 0) std::fprintf(out, " after %.1f s of warm-up", o.warmup_s);
+  if (o.burst) std::fprintf(out, ", started at once (burst)");
+  if (o.live) std::fprintf(out, ", live");
+  if (o.steer_every_s) std::fprintf(out, ", steered every %.1f s (Drive)", *o.steer_every_s);
   if (o.rate > 0) std::fprintf(out, ", target %.1f streams/s", o.rate);
   if (o.slow_readers) std::fprintf(out, ", %u slow readers at %.1f fps", o.slow_readers, o.slow_fps);
   if (o.cancel_after >= 0)
@@ -205,6 +216,15 @@ void PrintTable(std::FILE* out, const LoadResult& r) {
   row("frame gap ms max", [&](const GroupStats& g) { return Fmt("%.2f", g.gap.max_ms()); });
   row("read stall ms p99", [&](const GroupStats& g) { return Fmt("%.2f", g.wait.Percentile(0.99)); });
   row("read stall ms max", [&](const GroupStats& g) { return Fmt("%.2f", g.wait.max_ms()); });
+  if (o.steer_every_s) {
+    row("steers sent", [&](const GroupStats& g) { return num(g.steers); });
+    row("steers refused", [&](const GroupStats& g) { return num(g.steers_refused); });
+    row("steer ms p50", [&](const GroupStats& g) { return Fmt("%.1f", g.steer.Percentile(0.5)); });
+    row("steer ms p99", [&](const GroupStats& g) { return Fmt("%.1f", g.steer.Percentile(0.99)); });
+    row("steer ms max", [&](const GroupStats& g) { return Fmt("%.1f", g.steer.max_ms()); });
+    row("takeovers checked", [&](const GroupStats& g) { return num(g.takeovers_checked); });
+    row("continuity failures", [&](const GroupStats& g) { return num(g.continuity_failures); });
+  }
   if (!all.failed.empty()) {
     row("failure returned ms p50", [&](const GroupStats& g) { return Fmt("%.1f", g.fail_time.Percentile(0.5)); });
     row("failure returned ms p99", [&](const GroupStats& g) { return Fmt("%.1f", g.fail_time.Percentile(0.99)); });

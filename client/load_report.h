@@ -8,9 +8,10 @@
 
 namespace essgraph::load {
 
-/// The --json object: ok, failed {code: n}, frames_per_s, mb_per_s, ttff_ms / gap_ms {p50, p90, p99,
-/// max, mean, count}, rss_start_bytes, rss_end_bytes, concurrency, duration_s, ... and per group
-/// ("normal", "slow") the same figures under "groups".
+/// The --json object: ok, failed {code: n}, frames_per_s, mb_per_s, ttff_ms / gap_ms / steer_ms {p50,
+/// p90, p99, max, mean, count}, steers, steers_refused, takeovers_checked, continuity_failures,
+/// rss_start_bytes, rss_end_bytes, concurrency, duration_s, ... and per group ("normal", "slow") the
+/// same figures under "groups".
 nlohmann::json ResultJson(const LoadResult& r);
 
 /// A human-readable table of the same figures.

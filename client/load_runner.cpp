@@ -5,8 +5,10 @@
 #include <sys/resource.h>
 
 #include <atomic>
+#include <cmath>
 #include <condition_variable>
 #include <cstring>
+#include <deque>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -20,8 +22,11 @@
 
 #include "client_common.h"
 #include "codec/frame_codec.h"
+#include "continuity.h"
 #include "essgraph/v1/essgraph.grpc.pb.h"
 #include "frame_decode.h"
+#include "frame_output.h"
+#include "steer_geometry.h"
 
 namespace essgraph::load {
 namespace {
@@ -36,6 +41,7 @@ Clock::duration FromSeconds(double s) {
 }
 
 const std::string kSynthesizeMethod = "/essgraph.v1.EssGraph/Synthesize";
+const std::string kDriveMethod = "/essgraph.v1.EssGraph/Drive";
 
 // A header carries the whole topology; same bound as essgraph-client.
 constexpr int kMaxMessageBytes = 256 << 20;
@@ -258,18 +264,43 @@ bool ParseFramePrefix(const std::uint8_t* p, const std::uint8_t* end, FramePrefi
   return true;
 }
 
-/// One Synthesize stream, as a generic call (grpc::ByteBuffer in and out: the stream is server
-/// streaming on the wire, a bidi reactor that writes its one request and half-closes speaks it
-/// exactly). The header is parsed; frames are counted from their first bytes unless --decode.
+/// Steering state of a --steer-every stream (touched only from OnReadDone, which runs one at a time).
+struct Steering {
+  v1::SynthesizeRequest start;                 ///< the opening request (its path is the template of every command)
+  double every_s = 0;                          ///< seconds of stream time between commands
+  double next_s = 0;                           ///< stream time of the next command
+  bool done = false;                           ///< no further command (what remains of the path is too short)
+  bool awaiting = false;                       ///< a command is sent and its SteerResult has not come
+  std::optional<std::uint32_t> takes_over_at;  ///< accepted, its first frame not yet received
+  Clock::time_point sent_at;
+  std::uint32_t next_id = 1;  ///< command_id of the next command
+  client::RootHistory roots;
+  std::optional<client::FloorPoint> last_root;
+  double travelled_m = 0;  ///< horizontal length of the roots received
+  double heading = 0;      ///< the last heading computed (the fallback when standing)
+  client::ContinuityTracker continuity;
+};
+
+/// Paths shorter than this are not worth a command: steering stops and the stream plays out.
+constexpr double kMinSteerPathM = 2;
+/// A command turns by a uniform angle of this size (radians), to the left or right at random.
+constexpr double kMinTurnRad = M_PI / 6, kMaxTurnRad = M_PI / 2;
+
+/// One Synthesize stream (or, with --steer-every, one Drive stream), as a generic call (grpc::ByteBuffer
+/// in and out: Synthesize is server streaming on the wire, and a bidi reactor that writes its one
+/// request and half-closes speaks it exactly; Drive is bidi). The header is parsed; frames are counted
+/// from their first bytes unless --decode or steering; other messages (plan updates, steer results) are
+/// parsed.
 ///
 /// Holds: one for the duration of Start() (it touches the context after StartCall) and one for reads,
 /// released when no further read will be started; reads of a slow reader are started from the
-/// scheduler thread, outside any reaction, which is what holds are for.
+/// scheduler thread, outside any reaction, which is what holds are for. Writes of a Drive stream go one
+/// at a time from a queue (OnReadDone enqueues, OnWriteDone starts the next).
 class StreamCall final : public grpc::ClientBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer> {
  public:
   StreamCall(Runner* runner, Slot* slot, const grpc::ByteBuffer& request, const std::string& dataset,
-             std::optional<std::int64_t> cancel_at)
-      : runner_(runner), slot_(slot), request_(request), cancel_at_(cancel_at) {
+             std::optional<std::int64_t> cancel_at, std::unique_ptr<Steering> steering = nullptr)
+      : runner_(runner), slot_(slot), request_(request), cancel_at_(cancel_at), steering_(std::move(steering)) {
     if (slot_->slow) period_ = FromSeconds(1.0 / runner_->opt().slow_fps);
     ctx_.AddMetadata(client::kDatasetHeader, dataset);
   }
@@ -278,7 +309,8 @@ class StreamCall final : public grpc::ClientBidiReactor<grpc::ByteBuffer, grpc::
     ctx_.set_deadline(std::chrono::system_clock::now() +
                       std::chrono::duration_cast<std::chrono::system_clock::duration>(
                           std::chrono::duration<double>(runner_->opt().deadline_s)));
-    runner_->StubFor(*slot_)->PrepareBidiStreamingCall(&ctx_, kSynthesizeMethod, grpc::StubOptions(), this);
+    runner_->StubFor(*slot_)->PrepareBidiStreamingCall(&ctx_, steering_ ? kDriveMethod : kSynthesizeMethod,
+                                                       grpc::StubOptions(), this);
     AddMultipleHolds(2);
     bool stop = false;
     {
@@ -290,7 +322,13 @@ class StreamCall final : public grpc::ClientBidiReactor<grpc::ByteBuffer, grpc::
     measured_ = t_start_ >= runner_->measure_from();
     ++Stream().started;
     read_requested_ = t_start_;
-    StartWriteLast(&request_, grpc::WriteOptions());
+    if (steering_) {
+      v1::DriveRequest first;
+      *first.mutable_start() = steering_->start;
+      Write(first);
+    } else {
+      StartWriteLast(&request_, grpc::WriteOptions());
+    }
     StartRead(&buf_);
     StartCall();
     if (stop) {
@@ -322,7 +360,10 @@ class StreamCall final : public grpc::ClientBidiReactor<grpc::ByteBuffer, grpc::
       Stream().plan.Add(h.search_ms());
       frame_count_ = h.frame_count();
       first_index_ = h.first_index();
-      if (runner_->opt().decode && frame_count_ > 0) {
+      live_ = h.live();
+      fps_ = h.fps();
+      if (steering_ && !(fps_ > 0)) return Abort("header: fps is not positive");
+      if (Decoding() && (frame_count_ > 0 || live_)) {
         if (grpc::Status ds = client::StartDecoder(decoder_, h); !ds.ok()) return Abort(ds.error_message());
       }
       if (cancel_at_ && *cancel_at_ == 0) return CancelOnPurpose();
@@ -330,10 +371,16 @@ class StreamCall final : public grpc::ClientBidiReactor<grpc::ByteBuffer, grpc::
       return Read(now);
     }
     FramePrefix f;
-    const bool full = runner_->opt().decode || !Prefix(&f);
+    const bool full = Decoding() || !Prefix(&f);
     if (full) {
-      if (!Parse() || !msg_.has_frame())
-        return Abort("a second header (or a bad message) after " + std::to_string(frames_) + " frames");
+      if (!Parse()) return Abort("a bad message after " + std::to_string(frames_) + " frames");
+      if (msg_.has_header()) return Abort("a second header after " + std::to_string(frames_) + " frames");
+      if (!msg_.has_frame()) {  // a plan update, a steer result, or a payload this client does not know
+        if (msg_.has_steer() && steering_) OnSteer(msg_.steer(), st);
+        read_requested_ = now;  // not a frame: read on at once, whatever the pace
+        StartRead(&buf_);
+        return;
+      }
       f.index = msg_.frame().index();
       f.draco_bytes = msg_.frame().draco().size();
     }
@@ -352,14 +399,39 @@ class StreamCall final : public grpc::ClientBidiReactor<grpc::ByteBuffer, grpc::
     if (f.index != first_index_ + frames_)
       return Abort("frame index " + std::to_string(f.index) + ", expected " + std::to_string(first_index_ + frames_));
     ++frames_;
-    if (frames_ > frame_count_) return Abort("more frames than the header announced");
-    if (runner_->opt().decode) {
+    if (!live_ && frames_ > frame_count_) return Abort("more frames than the header announced");
+    if (Decoding()) {
       if (grpc::Status ds = client::DecodeFrame(decoder_, msg_.frame(), &xyz_); !ds.ok())
         return Abort(ds.error_message());
       ++st.decoded;
+      if (steering_) OnSteeredFrame(msg_.frame(), st, now);
     }
     if (cancel_at_ && *cancel_at_ > 0 && frames_ >= std::uint64_t(*cancel_at_)) return CancelOnPurpose();
     Read(now);
+  }
+
+  void OnWriteDone(bool ok) override {
+    if (!steering_) return;  // Synthesize: the one request (StartWriteLast), not from the queue
+    grpc::ByteBuffer* next = nullptr;
+    bool half_close = false;
+    {
+      std::lock_guard<std::mutex> lock(write_mu_);
+      writes_.pop_front();
+      if (!ok) {  // the call is over: nothing more will be written
+        writes_.clear();
+        return;
+      }
+      if (!writes_.empty()) {
+        next = &writes_.front();
+      } else if (half_close_) {
+        half_close_ = false;
+        half_close = true;
+      }
+    }
+    if (next)
+      StartWrite(next);
+    else if (half_close)
+      StartWritesDone();
   }
 
   void OnDone(const grpc::Status& s) override {
@@ -378,8 +450,10 @@ class StreamCall final : public grpc::ClientBidiReactor<grpc::ByteBuffer, grpc::
     if (!protocol_error_.empty()) {
       fail("DATA_LOSS", protocol_error_);
     } else if (s.ok()) {
-      if (got_header_ && frames_ == frame_count_)
+      if (got_header_ && (live_ || frames_ == frame_count_))
         ++st.ok;
+      else if (!got_header_)
+        fail("DATA_LOSS", "the stream ended without a header");
       else
         fail("DATA_LOSS",
              "received " + std::to_string(frames_) + " frames, the header announced " + std::to_string(frame_count_));
@@ -394,6 +468,11 @@ class StreamCall final : public grpc::ClientBidiReactor<grpc::ByteBuffer, grpc::
       const double span = Seconds(last_frame_at_ - first_frame_at_);
       if (span > 0) st.stream_fps.push_back(static_cast<float>(double(frames_ - 1) / span));
     }
+    if (steering_) {
+      const client::ContinuityReport c = steering_->continuity.Evaluate();
+      for (const client::TakeoverStep& t : c.takeovers) st.takeovers_checked += t.measured ? 1 : 0;
+      st.continuity_failures += c.failures;
+    }
     Runner* runner = runner_;
     Slot* slot = slot_;
     delete this;
@@ -401,6 +480,88 @@ class StreamCall final : public grpc::ClientBidiReactor<grpc::ByteBuffer, grpc::
   }
 
  private:
+  bool Decoding() const { return runner_->opt().decode || steering_ != nullptr; }
+
+  /// Queues a Drive message (its write starts at once when none is in flight). gRPC calls are made
+  /// outside write_mu_: the queue's front stays where it is until its OnWriteDone pops it.
+  void Write(const v1::DriveRequest& req) {
+    grpc::ByteBuffer bb;
+    bool own = false;
+    (void)grpc::SerializationTraits<v1::DriveRequest>::Serialize(req, &bb, &own);
+    grpc::ByteBuffer* start = nullptr;
+    {
+      std::lock_guard<std::mutex> lock(write_mu_);
+      writes_.push_back(std::move(bb));
+      if (writes_.size() == 1) start = &writes_.front();
+    }
+    if (start) StartWrite(start);
+  }
+
+  /// No command will follow: half-close once the queue is empty.
+  void HalfClose() {
+    {
+      std::lock_guard<std::mutex> lock(write_mu_);
+      if (!writes_.empty()) {
+        half_close_ = true;
+        return;
+      }
+    }
+    StartWritesDone();
+  }
+
+  void OnSteer(const v1::SteerResult& r, GroupStats& st) {
+    Steering& s = *steering_;
+    s.awaiting = false;
+    if (!r.accepted()) {
+      ++st.steers_refused;
+      return;
+    }
+    s.continuity.MarkTakeover(r.takes_over_at());
+    if (frames_ > 0 && first_index_ + frames_ - 1 >= r.takes_over_at()) {  // its frame is here already
+      st.steer.Add(Ms(Clock::now() - s.sent_at));
+      s.takes_over_at.reset();
+    } else {
+      s.takes_over_at = r.takes_over_at();
+    }
+  }
+
+  /// A decoded frame of a steered stream (xyz_ in local coordinates): placed, measured, and maybe the
+  /// moment of the next command.
+  void OnSteeredFrame(const v1::Frame& frame, GroupStats& st, Clock::time_point now) {
+    Steering& s = *steering_;
+    if (frame.has_placement()) client::ApplyPlacement(frame.placement(), xyz_);
+    s.continuity.AddFrame(frame.index(), xyz_);
+    const client::FloorPoint root = client::Centroid(xyz_);
+    if (s.last_root) s.travelled_m += std::hypot(root.x - s.last_root->x, root.z - s.last_root->z);
+    s.last_root = root;
+    s.roots.Add(root);
+    if (s.takes_over_at && frame.index() >= *s.takes_over_at) {
+      st.steer.Add(Ms(now - s.sent_at));
+      s.takes_over_at.reset();
+    }
+    const double t = (frame.index() + 1) / fps_;
+    if (s.done || s.awaiting || s.takes_over_at || t < s.next_s) return;
+    const double remaining = PathLength(s.start.path()) - s.travelled_m;
+    if (remaining < kMinSteerPathM) {
+      s.done = true;
+      HalfClose();
+      return;
+    }
+    const std::vector<client::FloorPoint> roots = s.roots.Points();
+    const client::CharacterFrame cf = client::FrameFromRoots(roots, s.heading);
+    s.heading = cf.yaw;
+    std::uniform_real_distribution<double> angle(kMinTurnRad, kMaxTurnRad);
+    const double turn = (slot_->rng() & 1 ? 1 : -1) * angle(slot_->rng);
+    v1::DriveRequest req;
+    *req.mutable_path() = SteerPath(s.start.path(), s.travelled_m, cf, turn, kMinSteerPathM);
+    req.set_command_id(s.next_id++);
+    s.awaiting = true;
+    s.sent_at = Clock::now();
+    s.next_s = t + s.every_s;
+    ++st.steers;
+    Write(req);
+  }
+
   void Read(Clock::time_point now) {
     if (!slot_->slow) {
       read_requested_ = now;
@@ -471,8 +632,14 @@ class StreamCall final : public grpc::ClientBidiReactor<grpc::ByteBuffer, grpc::
   std::uint64_t frames_ = 0;
   std::atomic<bool> intent_cancel_{false}, end_cancel_{false}, read_hold_released_{false};
   std::string protocol_error_;
-  codec::FrameStreamDecoder decoder_;  // --decode: the stream's decoder (keyframes and deltas)
+  codec::FrameStreamDecoder decoder_;  // --decode, --steer-every: the stream's decoder (keyframes and deltas)
   std::vector<float> xyz_;
+  bool live_ = false;  // header.live: frame_count unknown, frames counted to the end
+  double fps_ = 0;
+  std::unique_ptr<Steering> steering_;   // --steer-every: a Drive stream
+  std::mutex write_mu_;                  // guards writes_ and half_close_ (OnReadDone and OnWriteDone may overlap)
+  std::deque<grpc::ByteBuffer> writes_;  // Drive messages; the front one is in flight
+  bool half_close_ = false;
 };
 
 grpc::Status Runner::Connect() {
@@ -545,6 +712,16 @@ void Runner::StartNext(Slot* slot) {
   Launch(slot);
 }
 
+/// The heading (CharacterFrame::yaw) of a path's first segment: a steered stream's fallback heading.
+double StartHeading(const v1::PathConstraint& p) {
+  std::vector<double> xyz(p.points_xyz().begin(), p.points_xyz().end());
+  for (const v1::Vec3& v : p.points()) xyz.insert(xyz.end(), {v.x(), v.y(), v.z()});
+  for (std::size_t i = 3; i + 2 < xyz.size(); i += 3)
+    if (std::hypot(xyz[i] - xyz[0], xyz[i + 2] - xyz[2]) > 1e-6)
+      return std::atan2(xyz[i] - xyz[0], xyz[i + 2] - xyz[2]);
+  return 0;
+}
+
 void Runner::Launch(Slot* slot) {
   std::optional<std::int64_t> cancel_at;
   if (opt_.cancel_after >= 0 && std::uniform_real_distribution<double>(0, 1)(slot->rng) < opt_.cancel_fraction) {
@@ -552,13 +729,26 @@ void Runner::Launch(Slot* slot) {
                                    : opt_.cancel_after;
   }
   const std::size_t k = pick_(slot->rng);
-  if (!opt_.vary) {
+  if (!opt_.vary && !opt_.steer_every_s) {
     (new StreamCall(this, slot, requests_[k], templates_[k].request.dataset(), cancel_at))->Start();
     return;
   }
-  std::uniform_real_distribution<double> u(0, 1);
-  const double u1 = u(slot->rng), u2 = u(slot->rng), u3 = u(slot->rng);
-  const v1::SynthesizeRequest req = VaryRequest(templates_[k].request, u1, u2, u3);
+  v1::SynthesizeRequest req = templates_[k].request;
+  if (opt_.vary) {
+    std::uniform_real_distribution<double> u(0, 1);
+    const double u1 = u(slot->rng), u2 = u(slot->rng), u3 = u(slot->rng);
+    req = VaryRequest(templates_[k].request, u1, u2, u3);
+  }
+  if (opt_.steer_every_s) {
+    auto steering = std::make_unique<Steering>();
+    steering->start = req;
+    steering->start.set_live(true);
+    steering->every_s = *opt_.steer_every_s;
+    steering->next_s = *opt_.steer_every_s;
+    steering->heading = StartHeading(req.path());
+    (new StreamCall(this, slot, grpc::ByteBuffer(), req.dataset(), cancel_at, std::move(steering)))->Start();
+    return;
+  }
   grpc::ByteBuffer bb;
   bool own = false;
   (void)grpc::SerializationTraits<v1::SynthesizeRequest>::Serialize(req, &bb, &own);

@@ -72,7 +72,7 @@ class LatencyHistogram {
 /// Counters of one group of streams (normal readers, slow readers).
 struct GroupStats {
   std::uint64_t started = 0;      ///< streams started
-  std::uint64_t ok = 0;           ///< ended with OK and every announced frame
+  std::uint64_t ok = 0;           ///< ended with OK and every announced frame (live: ended with OK)
   std::uint64_t cancelled = 0;    ///< cancelled on purpose by --cancel-after (not a failure)
   std::uint64_t interrupted = 0;  ///< still running at the end of --duration, cancelled then (not a failure)
   std::map<std::string, std::uint64_t> failed;        ///< status code name -> count (everything else)
@@ -88,6 +88,12 @@ struct GroupStats {
   LatencyHistogram wait;       ///< from asking for the next frame (StartRead) to getting it: stalls of a paced reader
   LatencyHistogram fail_time;  ///< call start -> end, of the failed streams (how fast a rejection comes back)
   std::vector<float> stream_fps;  ///< per stream with >= 10 frames: (frames - 1) / (last - first arrival)
+  // --steer-every (Drive streams):
+  LatencyHistogram steer;                 ///< command sent -> first frame with index >= SteerResult.takes_over_at
+  std::uint64_t steers = 0;               ///< path commands sent
+  std::uint64_t steers_refused = 0;       ///< answered with accepted = false
+  std::uint64_t takeovers_checked = 0;    ///< accepted takeovers whose step was measured for continuity
+  std::uint64_t continuity_failures = 0;  ///< of those, the ones over the bound (client/continuity.h)
 
   std::uint64_t failed_total() const {
     std::uint64_t n = 0;
@@ -112,6 +118,11 @@ struct GroupStats {
     wait.Merge(o.wait);
     fail_time.Merge(o.fail_time);
     stream_fps.insert(stream_fps.end(), o.stream_fps.begin(), o.stream_fps.end());
+    steer.Merge(o.steer);
+    steers += o.steers;
+    steers_refused += o.steers_refused;
+    takeovers_checked += o.takeovers_checked;
+    continuity_failures += o.continuity_failures;
   }
 };
 

@@ -134,6 +134,16 @@ gtest_discover_tests(essgraph_load_tests
     FIXTURES_REQUIRED shared_data
     LABELS load)
 
+# The plain parts of the thin clients (client/: drive scripts, steering geometry, essgraph-load's
+# options, plan updates, continuity), linked as the clients are: never core.
+add_executable(essgraph_client_tests client/client_parts_test.cpp ${PROJECT_SOURCE_DIR}/client/load_options.cpp)
+target_link_libraries(essgraph_client_tests PRIVATE essgraph_client_common essgraph::constraint_json GTest::gtest
+                      GTest::gtest_main essgraph_warnings)
+gtest_discover_tests(essgraph_client_tests
+  DISCOVERY_MODE PRE_TEST
+  PROPERTIES
+    LABELS unit)
+
 # Container image and Kubernetes deployment (docker/, deploy/; issue 7): what can be checked without a
 # container engine or a cluster (tests/deploy/check_deploy.py, Python 3 + PyYAML from packages.txt).
 # A part that cannot run here (no kubectl; no jq) exits 77 and is reported skipped, with the reason.
