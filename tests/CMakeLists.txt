@@ -99,6 +99,7 @@ set(ESSGRAPH_PROCESS_TEST_DEFINITIONS
 add_executable(essgraph_e2e_tests
   e2e/server_e2e_test.cpp
   e2e/cache_test.cpp
+  e2e/drive_client_test.cpp
   e2e/live_stream_test.cpp
   e2e/process_test.cpp
   e2e/reflection_test.cpp

@@ -187,6 +187,37 @@ TEST_F(LoadTest, UnknownDatasetIsCountedAsNotFound) {
   EXPECT_EQ(j["failed"], json({{"NOT_FOUND", 4}}));
 }
 
+TEST_F(LoadTest, ABurstOfLiveStreamsRunsOneStreamPerSlot) {
+  const json j = Load(*server_, "--path " + PathJson() + " --burst --live --concurrency 4 --connections 2");
+  ASSERT_TRUE(j.is_object());
+  EXPECT_EQ(j["started"], 4);
+  EXPECT_EQ(j["ok"], 4);
+  EXPECT_TRUE(j["failed"].empty()) << j["failed_examples"].dump();
+  EXPECT_EQ(j["options"]["burst"], true);
+  EXPECT_EQ(j["options"]["live"], true);
+  EXPECT_EQ(j["ttff_ms"]["count"], 4);
+  EXPECT_GT(j["frames"].get<std::uint64_t>(), 4u * 30);  // counted to the end, header.frame_count is 0
+  for (const char* q : {"p50", "p90", "p99", "max"}) EXPECT_TRUE(j["gap_ms"].contains(q)) << q;
+  EXPECT_EQ(server_->OpenStreamsSettled(), 0);
+}
+
+TEST_F(LoadTest, SteeredStreamsReportSteerLatencyAndContinuity) {
+  const json j = Load(*server_, "--path " + PathJson() + " --steer-every 2 --concurrency 2 --requests 2 --seed 5");
+  ASSERT_TRUE(j.is_object());
+  EXPECT_EQ(j["ok"], 2);
+  EXPECT_TRUE(j["failed"].empty()) << j["failed_examples"].dump();
+  EXPECT_GE(j["steers"].get<std::uint64_t>(), 2u);  // at least one per stream (a ~13 m path, every 2 s)
+  EXPECT_EQ(j["steers_refused"], 0);
+  for (const char* q : {"p50", "p99", "max"}) EXPECT_TRUE(j["steer_ms"][q].is_number()) << q;
+  EXPECT_EQ(j["steer_ms"]["count"], j["steers"]);  // every accepted steer's takeover frame arrived
+  EXPECT_EQ(j["takeovers_checked"], j["steers"]);
+  EXPECT_EQ(j["continuity_failures"], 0);
+  EXPECT_EQ(j["options"]["steer_every_s"], 2.0);
+  EXPECT_EQ(j["decoded_frames"], j["frames"]);  // steering decodes every frame
+  for (const char* q : {"p50", "p90", "p99", "max"}) EXPECT_TRUE(j["gap_ms"].contains(q)) << q;
+  EXPECT_EQ(server_->OpenStreamsSettled(), 0);
+}
+
 TEST_F(LoadTest, BadCommandLinesAreRefusedBeforeConnecting) {
   EXPECT_EQ(
       Shell(kLoad + " --server 127.0.0.1:1 --poses " + PosesJson() + " --concurrency 2 --slow-readers 3 --slow-fps 5")
@@ -194,6 +225,11 @@ TEST_F(LoadTest, BadCommandLinesAreRefusedBeforeConnecting) {
       2);
   EXPECT_EQ(Shell(kLoad + " --server 127.0.0.1:1 --concurrency 2").exit_code, 2);  // no request given
   EXPECT_EQ(Shell(kLoad + " --server 127.0.0.1:1 --path " + (kWork / "missing.json").string()).exit_code, 1);
+  // --burst starts everything at once: no warm-up, ramp or rate; --steer-every needs a positive period and paths.
+  for (const std::string bad : {"--burst --warmup 1", "--burst --warmup 0", "--burst --ramp 2", "--burst --rate 5",
+                                "--steer-every 0", "--steer-every -1"})
+    EXPECT_EQ(Shell(kLoad + " --server 127.0.0.1:1 --path " + PathJson() + " " + bad).exit_code, 2) << bad;
+  EXPECT_EQ(Shell(kLoad + " --server 127.0.0.1:1 --poses " + PosesJson() + " --steer-every 2").exit_code, 2);
 }
 
 // A second server whose admission cap (4) is below the generator's concurrency (8).
