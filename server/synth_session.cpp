@@ -510,8 +510,9 @@ StatusOr<v1::PlanUpdate> SynthSession::PlanMore() {
                                           traj.end());
   complete_ = planner_->done();
   ESSGRAPH_RETURN_IF_ERROR(SpliceLocked(std::move(whole), from, tail));
+  // The opening request's plan, complete and not steered, is the whole search's (with its figures).
   if (complete_ && !steered_ && plans_ && !plan_key_.empty())
-    plans_->Put(plan_key_, std::make_shared<const Plan>(stream_->plan()));
+    plans_->Put(plan_key_, std::make_shared<const Plan>(planner_->plan()));
   return UpdateLocked(0);
 }
 

@@ -84,11 +84,10 @@ TEST_F(DriveClientTest, LiveSynthWritesTheClipOfTheWholePlan) {
   EXPECT_EQ(a["live"], false);
   EXPECT_EQ(b["live"], true);
   EXPECT_GE(b["plan_updates"].get<int>(), 1);
-  // The same plan (a live request is planned as the same request not live), so the same frames, segments
-  // and cost. (The path figures are not compared here: the whole request is answered from the plan the
-  // live one left in the server's cache, and that entry carries its first horizon's path figures; see
-  // DISABLED_ACachedLivePlanReportsTheWholePlansPathFigures.)
-  for (const char* k : {"frames", "frame_count", "frames_received", "planned_frames", "cost", "segments"})
+  // The same plan (a live request is planned as the same request not live), so the same frames, segments,
+  // cost and path figures (the whole request is answered from the plan the live one left in the cache).
+  for (const char* k : {"frames", "frame_count", "frames_received", "planned_frames", "cost", "segments",
+                        "path_error_mean_m", "path_error_max_m", "path_remaining_m", "label_mismatch_frames"})
     EXPECT_EQ(a[k], b[k]) << k;
   EXPECT_EQ(b["frame_count"], b["frames_received"]);
   EXPECT_EQ(b["path_remaining_m"], 0);  // the live plan reaches the end of the path
@@ -101,10 +100,9 @@ TEST_F(DriveClientTest, LiveSynthWritesTheClipOfTheWholePlan) {
       EXPECT_EQ(proc::ReadText(e.path()), proc::ReadText(live / e.path().filename())) << e.path().filename();
 }
 
-// Server side, open: after a live Synthesize, the same request not live is served from the plan cache with
-// the first horizon's path_error_mean_m / path_error_max_m / path_remaining_m / label_mismatch_frames
-// (0.005 m / 0.012 m / 11.87 m / 0 for walk_then_run, instead of 0.181 m / 0.890 m / 0 m / 13).
-TEST_F(DriveClientTest, DISABLED_ACachedLivePlanReportsTheWholePlansPathFigures) {
+// After a live Synthesize, the same request not live is served from the plan cache with the whole plan's
+// path figures, not its first horizon's.
+TEST_F(DriveClientTest, ACachedLivePlanReportsTheWholePlansPathFigures) {
   const fs::path whole = Fresh("cached-whole"), live = Fresh("cached-live");
   ASSERT_EQ(Client("synth --dataset builtin --path " + kWalkThenRun + " --budget-ms 53 --live --out " + live.string()),
             0);
