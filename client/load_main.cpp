@@ -92,6 +92,9 @@ int main(int argc, char** argv) {
   app.add_flag("--json", o.json, "print the report as JSON on stdout (the table goes to stderr)");
   app.add_flag("--live", o.live,
                "live streams (SynthesizeRequest.live): frames while planning, counted to the end of each stream");
+  app.add_flag("--reuse-topology", o.reuse_topology,
+               "ask each dataset's content hash once (GetDataset) and send it as topology_hash, so headers omit the "
+               "triangles the generator already has (as a client that starts many streams of one character would)");
   app.add_flag("--burst", o.burst,
                "start all C streams at once (no --warmup, --ramp or --rate); one stream per slot unless --duration or "
                "--requests asks for more");
@@ -129,6 +132,8 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "essgraph-load: %s\n", st.error_message().c_str());
     return 2;
   }
+  if (o.reuse_topology)
+    if (grpc::Status st = essgraph::load::LearnTopologyHashes(o, &templates); !st.ok()) return Fail(st);
   essgraph::load::LoadResult result;
   if (grpc::Status st = essgraph::load::RunLoad(o, templates, &result); !st.ok()) return Fail(st);
   if (o.json) {

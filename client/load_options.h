@@ -53,8 +53,9 @@ struct LoadOptions {
   std::uint64_t seed = 1;        ///< random choices (mix entries, cancel points)
   bool json = false;             ///< JSON on stdout (the table then goes to stderr)
 
-  bool live = false;   ///< set SynthesizeRequest.live on every request (frames counted to the end of the stream)
-  bool burst = false;  ///< all C streams start at once (no ramp, no warm-up, no --rate); see ResolveDefaults
+  bool live = false;  ///< set SynthesizeRequest.live on every request (frames counted to the end of the stream)
+  bool reuse_topology = false;  ///< learn each dataset's content hash first and send it as topology_hash
+  bool burst = false;           ///< all C streams start at once (no ramp, no warm-up, no --rate); see ResolveDefaults
   /// Steer every stream (the Drive RPC instead of Synthesize) this many seconds of stream time apart
   /// with a new path from where the character is (SteerPath); absent: no steering. Must be > 0.
   std::optional<double> steer_every_s;

@@ -117,6 +117,7 @@ json ResultJson(const LoadResult& r) {
                   {"window_kb", o.window_kb},
                   {"seed", o.seed},
                   {"live", o.live},
+                  {"reuse_topology", o.reuse_topology},
                   {"burst", o.burst},
                   {"steer_every_s", o.steer_every_s ? json(*o.steer_every_s) : json(nullptr)}};
   j["rss_source"] = r.rss_source;

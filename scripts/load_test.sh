@@ -16,7 +16,11 @@
 # Runs (ONLY picks a subset): sweep (full-speed readers, C = 1 4 16 64 128), sweephot (the same with
 # identical requests), sweep30 (every stream read at 30 fps), slow (200 readers at 5 fps + 20 normal clients, and the 20 alone),
 # cancel (10,000 streams cancelled at random points), soak (3 minutes at 70 % of the sweep's capacity),
-# admission (128 streams at 30 fps ramped over 10 s against the default cap of 64).
+# admission (128 streams at 30 fps ramped over 10 s against the default cap of 64),
+# burst (64 distinct 15 m S-curve paths started at once on a fresh server, read at 30 fps: whole plans,
+# live, live with --reuse-topology; three seeds each), steady (the same paths ramped over 10 s, whole
+# and live), steer (64 live Drive streams at 30 fps steered every 2 s), cap (a closed-loop client at
+# exactly the default cap of 64 for 60 s).
 # Each run writes OUT/NAME.json (essgraph-load --json), OUT/NAME.txt (its table) and OUT/NAME.cmd; then
 # scripts/load_report.py writes OUT/summary.md and the plot (PLOT, default docs/bench/load_concurrency.svg).
 set -euo pipefail
@@ -27,7 +31,7 @@ OUT=${OUT:-$ROOT/out/load}
 CACHE=${CACHE:-/tmp/loadcache}
 PORT=${PORT:-50090}
 SCALE=${SCALE:-1}
-ONLY=${ONLY:-sweep sweephot sweep30 budget slow window cancel soak admission}
+ONLY=${ONLY:-sweep sweephot sweep30 budget slow window cancel soak admission burst steady steer cap}
 PLOT=${PLOT:-$ROOT/docs/bench/load_concurrency.svg}
 
 SERVER_BIN=$BUILD/server/essgraph-server
@@ -156,6 +160,38 @@ if want admission; then
     load admission-w64 "${MIX[@]}" --concurrency 128 --connections 8 --slow-readers 128 --slow-fps 30 --ramp "$(scaled 10)" \
       --duration "$(scaled 30)" --backoff-ms 200 --window-kb 64
   fi
+  stop_server
+fi
+
+# Live streams and steering (issue 14): the longer S-curve, distinct per request, every stream at 30 fps.
+SCURVE=(--path "$EX/s_curve.json" --vary --concurrency 64 --slow-readers 64 --slow-fps 30)
+if want burst; then
+  for seed in 1 2 3; do  # each burst on a fresh server: no warm-up, caches cold (the graph from the cache dir)
+    for mode in whole live topo; do
+      flags=()
+      [[ $mode != whole ]] && flags+=(--live)
+      [[ $mode == topo ]] && flags+=(--reuse-topology)
+      start_server "burst-$mode-$seed"
+      load "burst-$mode-$seed" "${SCURVE[@]}" --burst --seed "$seed" "${flags[@]}"
+      stop_server
+    done
+  done
+fi
+if want steady || want steer; then
+  start_server live
+  if want steady; then
+    load steady-whole "${SCURVE[@]}" --ramp "$(scaled 10)" --warmup "$(scaled 12)" --duration "$(scaled 30)"
+    load steady-live "${SCURVE[@]}" --live --ramp "$(scaled 10)" --warmup "$(scaled 12)" --duration "$(scaled 30)" --seed 7
+  fi
+  if want steer; then
+    load steer "${SCURVE[@]}" --steer-every 2 --ramp "$(scaled 5)" --duration "$(scaled 30)" --seed 9
+  fi
+  stop_server
+fi
+if want cap; then
+  start_server cap-exact  # the default cap, 64, and a closed-loop client holding exactly 64 streams
+  load cap-exact --path "$EX/walk_then_run.json" --poses "$EX/poses.json" --vary --concurrency 64 --connections 8 \
+    --duration "$(scaled 60)"
   stop_server
 fi
 

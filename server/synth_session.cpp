@@ -334,6 +334,7 @@ StatusOr<std::unique_ptr<SynthSession>> SynthSession::Create(std::shared_ptr<con
   s->plans_ = plans;
   s->cancel_ = cancel;
   ESSGRAPH_RETURN_IF_ERROR(s->SetEncoding(req, limits));
+  s->omit_topology_ = req.topology_hash() != 0 && req.topology_hash() == ds->content_hash;
   // A work budget (deterministic: the same request, the same plan, whatever the load; the plan cache
   // and essgraph synth agree), with the wall clock only as a backstop.
   const double budget_ms = req.search_budget_ms() > 0 ? std::min<double>(req.search_budget_ms(), limits.max_budget_ms)
@@ -388,9 +389,13 @@ StatusOr<std::unique_ptr<SynthSession>> SynthSession::Create(std::shared_ptr<con
 void SynthSession::FillHeader(const Plan& plan) {
   v1::Header& h = header_;
   const Topology& topo = ds_->dataset.topology;
-  h.mutable_triangles()->Reserve(static_cast<int>(topo.triangles.size() * 3));
-  for (const Triangle& t : topo.triangles)
-    for (std::uint32_t v : t) h.add_triangles(v);
+  if (omit_topology_) {
+    h.set_topology_omitted(true);
+  } else {
+    h.mutable_triangles()->Reserve(static_cast<int>(topo.triangles.size() * 3));
+    for (const Triangle& t : topo.triangles)
+      for (std::uint32_t v : t) h.add_triangles(v);
+  }
   h.set_vertex_count(topo.num_vertices);
   h.set_fps(ds_->index.fps);
   h.set_frame_count(count_);

@@ -220,6 +220,7 @@ class SynthSession {
   v1::Header header_;
   int bits_ = 14;
   bool temporal_ = false;
+  bool omit_topology_ = false;  ///< the request's topology_hash is the dataset's
   double grid_step_ = 0;
   std::uint32_t keyframe_interval_ = 30;
   LocalFrame history_[2];  ///< [0] the previous frame sent, [1] the one before

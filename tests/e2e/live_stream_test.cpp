@@ -226,6 +226,25 @@ TEST_F(LiveStreamTest, BytesThatDoNotParseGetInvalidArgumentWithAMessage) {
   }
 }
 
+TEST_F(LiveStreamTest, AClientThatHasTheTopologyGetsAHeaderWithoutIt) {
+  v1::SynthesizeRequest r = inproc::WalkRequest(2);
+  r.mutable_range()->set_count(3);
+  const e2e::Received full = e2e::Receive(*Stub(), r);
+  ASSERT_TRUE(full.status.ok());
+  EXPECT_FALSE(full.header.topology_omitted());
+  EXPECT_EQ(full.header.triangles_size(), 3 * 7624);
+  r.set_topology_hash(full.header.content_hash());
+  const e2e::Received lean = e2e::Receive(*Stub(), r);
+  ASSERT_TRUE(lean.status.ok());
+  EXPECT_TRUE(lean.header.topology_omitted());
+  EXPECT_EQ(lean.header.triangles_size(), 0);
+  EXPECT_EQ(lean.header.vertex_count(), full.header.vertex_count());
+  ASSERT_EQ(lean.frames.size(), full.frames.size());
+  for (std::size_t i = 0; i < lean.frames.size(); ++i) EXPECT_EQ(lean.frames[i].draco(), full.frames[i].draco());
+  r.set_topology_hash(full.header.content_hash() + 1);  // another dataset's: the triangles come
+  EXPECT_EQ(e2e::Receive(*Stub(), r).header.triangles_size(), 3 * 7624);
+}
+
 TEST_F(LiveStreamTest, AClientAtExactlyTheCapIsNeverRefused) {
   // kCap closed-loop slots, each starting its next stream as soon as it sees the last one end.
   std::atomic<int> refused{0}, streams{0};
