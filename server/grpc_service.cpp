@@ -278,7 +278,7 @@ class StreamReactor : public Base {
       planning_ = false;
       MaybeScheduleLocked();
     }
-    Pump();
+    Kick();
     ReleaseRef();
   }
 
@@ -300,7 +300,7 @@ class StreamReactor : public Base {
       planning_ = false;
       MaybeScheduleLocked();
     }
-    Pump();
+    Kick();
     ReleaseRef();
   }
 
@@ -333,8 +333,21 @@ class StreamReactor : public Base {
       planning_ = false;
       MaybeScheduleLocked();
     }
-    Pump();
+    Kick();
     ReleaseRef();
+  }
+
+  /// Pumps on a ticker thread, not this plan-pool one: writing a header (tens of KB of topology) and
+  /// making the next frame would otherwise hold a plan thread that the next stream's first horizon needs.
+  void Kick() {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      ++refs_;
+    }
+    svc_->ticker_.At(Clock::now(), [this] {
+      Pump();
+      ReleaseRef();
+    });
   }
 
   void QueueUpdateLocked(v1::PlanUpdate u) {
@@ -360,11 +373,16 @@ class StreamReactor : public Base {
     if (!session_->live() || session_->complete()) return;
     const std::uint32_t ahead = session_->frames_ahead();
     if (ahead >= svc_->opt_.plan_ahead_frames) return;
+    // Needed when a reader at the frame rate gets to the end of the decided frames (a reader with a
+    // large window has the frames sent long before it shows them), a fifth of a second early.
     const double fps = std::max(1.0, session_->header().fps());
+    const double decided_s = double(session_->next_index() + ahead) / fps - 0.2;
+    const auto need = frames_ == 0
+                          ? Clock::now()
+                          : first_frame_at_ + std::chrono::microseconds(static_cast<long long>(1e6 * decided_s));
     planning_ = true;
     ++refs_;
-    svc_->plans_pool_.Submit([this] { PlanMore(); },
-                             Clock::now() + std::chrono::microseconds(static_cast<long long>(1e6 * ahead / fps)));
+    svc_->plans_pool_.Submit([this] { PlanMore(); }, need);
   }
 
   void SetEndLocked(const grpc::Status& g, StatusCode code) {
@@ -402,6 +420,30 @@ class StreamReactor : public Base {
       MaybeScheduleLocked();
       return;  // the planner pumps when it commits
     }
+    if constexpr (kDrive) {
+      // Paced: frame i is made (and sent) when it is due, lead frames before i / fps after the first, not
+      // earlier, so that a command takes over at the very next frame.
+      if (tick_pending_) return;
+      if (frames_ > 0) {
+        const double fps = std::max(1.0, session_->header().fps());
+        const double at = (double(session_->next_index()) - double(svc_->opt_.drive_lead_frames)) / fps;
+        const auto due = first_frame_at_ + std::chrono::microseconds(static_cast<long long>(1e6 * std::max(0.0, at)));
+        if (due > Clock::now() + std::chrono::microseconds(500)) {
+          tick_pending_ = true;
+          ++refs_;
+          lock.unlock();
+          svc_->ticker_.At(due, [this] {
+            {
+              std::lock_guard<std::mutex> l(mu_);
+              tick_pending_ = false;
+            }
+            Pump();
+            ReleaseRef();
+          });
+          return;
+        }
+      }
+    }
     write_in_flight_ = true;
     lock.unlock();
     StatusOr<v1::Frame> f = InternalError("no frame");
@@ -425,26 +467,10 @@ class StreamReactor : public Base {
     bytes_ += f->draco().size();
     ++svc_->frames_total_;
     svc_->bytes_total_ += f->draco().size();
-    const std::uint32_t index = f->index();
     v1::SynthesizeResponse msg;
     *msg.mutable_frame() = std::move(*f);
     out_ = SerializeMessage(msg);
     MaybeScheduleLocked();
-    if constexpr (kDrive) {
-      // Paced: frame i is due lead frames before i / fps after the first.
-      const double fps = std::max(1.0, session_->header().fps());
-      const double at = (double(index) - double(svc_->opt_.drive_lead_frames)) / fps;
-      const auto due = first_frame_at_ + std::chrono::microseconds(static_cast<long long>(1e6 * std::max(0.0, at)));
-      if (due > now) {
-        ++refs_;
-        lock.unlock();
-        svc_->ticker_.At(due, [this] {
-          this->StartWrite(&out_);
-          ReleaseRef();
-        });
-        return;
-      }
-    }
     lock.unlock();
     this->StartWrite(&out_);
   }
@@ -489,6 +515,7 @@ class StreamReactor : public Base {
   bool planning_ = false;  ///< a pool job of this stream is queued or running (one at a time)
   int refs_ = 0;           ///< pool jobs and ticker callbacks that still refer to this reactor
   bool write_in_flight_ = false, finished_ = false, grpc_done_ = false;
+  bool tick_pending_ = false;  ///< Drive: the ticker will pump when the next frame is due
   bool admitted_ = false, opened_ = false, reading_ = false;
   std::atomic<bool> cancelled_{false}, counted_{false};
   std::uint64_t frames_ = 0, bytes_ = 0, steers_ = 0;
@@ -527,7 +554,7 @@ grpc::ServerUnaryReactor* Unary(grpc::CallbackServerContext* ctx, const char* me
 }
 
 EssGraphService::EssGraphService(DatasetRegistry& registry, const ServiceOptions& opt)
-    : registry_(registry), opt_(opt), cache_(opt.encode_cache_bytes), plans_pool_(opt.plan_threads) {}
+    : registry_(registry), opt_(opt), cache_(opt.encode_cache_bytes), plans_pool_(opt.plan_threads, opt.plan_nice) {}
 
 grpc::ServerUnaryReactor* EssGraphService::ListDatasets(grpc::CallbackServerContext* ctx, const grpc::ByteBuffer* in,
                                                         grpc::ByteBuffer* out) {

@@ -19,14 +19,17 @@ struct ServiceOptions {
   std::uint32_t max_streams = 64;  ///< concurrent Synthesize and Drive streams
   std::size_t encode_cache_bytes = std::size_t(256) << 20;
   unsigned plan_threads = 0;  ///< plan-search pool (0: one per hardware thread)
+  int plan_nice = 5;          ///< the pool's threads' nice value (PlanPool)
   SessionLimits limits;
   /// Live streams: frames decided ahead of the last one sent before the next horizon is searched.
   std::uint32_t plan_ahead_frames = 40;
-  /// Drive: frames sent ahead of real time (the stream is paced at its frame rate), and how many frames
-  /// after the last one sent a steering command takes over. What a reader at the frame rate sees as
-  /// steer latency is about (lead + margin) / fps plus the replanning.
-  std::uint32_t drive_lead_frames = 1;
-  std::uint32_t steer_margin_frames = 1;
+  /// Drive: frames sent ahead of real time (the stream is paced at its frame rate: each frame is made
+  /// when it is due), and how many frames after the next one a steering command takes over. A reader at
+  /// the frame rate sees the new plan about (1 + lead + margin) / fps after it sent the command, at
+  /// most half of that on average, plus what is left of a transition in progress. 0 and 0: steer latency
+  /// p50 33 ms, p99 38 ms for 64 streams at 30 fps (BENCHMARKS.md "Live streams").
+  std::uint32_t drive_lead_frames = 0;
+  std::uint32_t steer_margin_frames = 0;
 };
 
 /// Request header naming a call's dataset, for proxies that route by dataset (docs/deploy.md).

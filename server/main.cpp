@@ -27,6 +27,16 @@ int main(int argc, char** argv) {
   app.add_option("--plan-threads", opt.service.plan_threads,
                  "threads that search plans, at lower priority than frame writing (default: one per core)")
       ->check(CLI::Range(0u, 4096u));
+  app.add_option("--plan-nice", opt.service.plan_nice,
+                 "nice value of the plan-search threads relative to frame writing (default 5; 0: equal priority)")
+      ->check(CLI::Range(0, 19));
+  app.add_option("--drive-lead-frames", opt.service.drive_lead_frames,
+                 "Drive streams: frames sent ahead of real time (default 0)")
+      ->check(CLI::Range(0u, 300u));
+  app.add_option(
+         "--steer-margin-frames", opt.service.steer_margin_frames,
+         "Drive streams: a command takes over this many frames after the next one to send, or later (default 0)")
+      ->check(CLI::Range(0u, 300u));
   app.add_option("--build-threads", opt.build_threads, "threads of a graph build (default: one per core)")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--search-budget-ms", opt.service.limits.default_budget_ms,

@@ -9,6 +9,7 @@
 #include "essgraph/data/dataset_loader.h"
 #include "essgraph/graph/graph_load.h"
 #include "essgraph/util/file_util.h"
+#include "synth_session.h"
 
 namespace essgraph::server {
 
@@ -140,6 +141,9 @@ Status DatasetRegistry::MakeReady(std::size_t i) {
   ESSGRAPH_ASSIGN_OR_RETURN(InterpolationContext ctx,
                             InterpolationContext::Create(cds.topology, cds.clips[0].frame(0)));
   serving->interpolation.emplace(std::move(ctx));
+  // What the temporal grid needs of the dataset (a pass over every frame) is computed now, not by the
+  // first requests: in a burst on a fresh server every plan thread would compute it at once.
+  DatasetGrid(*serving);
   std::lock_guard<std::mutex> lock(mutex_);
   entries_[i].snap.ready = std::move(serving);
   entries_[i].snap.state = GraphState::kReady;

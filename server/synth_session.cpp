@@ -455,6 +455,11 @@ std::uint32_t SynthSession::frames_ahead() const {
   return stream_->size() - stream_->next_index();
 }
 
+std::uint32_t SynthSession::next_index() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return stream_->next_index();
+}
+
 bool SynthSession::complete() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return complete_;

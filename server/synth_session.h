@@ -171,6 +171,8 @@ class SynthSession {
   bool live() const { return live_; }
   /// Frames decided but not yet sent; and whether more will be decided.
   std::uint32_t frames_ahead() const;
+  /// Output index of the next frame Next() produces.
+  std::uint32_t next_index() const;
   bool complete() const;
   /// Plans and commits the next horizon; the PlanUpdate that describes it (to send before its frames).
   StatusOr<v1::PlanUpdate> PlanMore();

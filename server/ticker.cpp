@@ -1,8 +1,12 @@
 #include "ticker.h"
 
+#include <algorithm>
+
 namespace essgraph::server {
 
-Ticker::Ticker() : thread_([this] { Run(); }) {}
+Ticker::Ticker(unsigned threads) {
+  for (unsigned i = 0; i < std::max(1u, threads); ++i) threads_.emplace_back([this] { Run(); });
+}
 
 Ticker::~Ticker() {
   {
@@ -10,7 +14,7 @@ Ticker::~Ticker() {
     stop_ = true;
   }
   cv_.notify_all();
-  thread_.join();
+  for (std::thread& t : threads_) t.join();
 }
 
 void Ticker::At(Clock::time_point when, std::function<void()> fn) {

@@ -1,6 +1,6 @@
-// One thread that runs short callbacks at given times: how live (Drive) streams are paced at their
-// frame rate without holding a gRPC callback thread while a frame is not yet due. Callbacks must be
-// short (they start a write); what takes time runs elsewhere.
+// Threads that run callbacks at given times: how live (Drive) streams are paced at their frame rate
+// without holding a gRPC callback thread while a frame is not yet due. A callback makes the frame that
+// is due (mostly an encoded-frame cache hit, at worst one encode) and starts its write.
 #pragma once
 
 #include <chrono>
@@ -17,7 +17,7 @@ namespace essgraph::server {
 class Ticker {
  public:
   using Clock = std::chrono::steady_clock;
-  Ticker();
+  explicit Ticker(unsigned threads = 2);
   ~Ticker();  ///< runs what is queued at once (due or not), then joins
   Ticker(const Ticker&) = delete;
   Ticker& operator=(const Ticker&) = delete;
@@ -38,7 +38,7 @@ class Ticker {
   std::priority_queue<Item, std::vector<Item>, std::greater<>> items_;
   std::uint64_t seq_ = 0;
   bool stop_ = false;
-  std::thread thread_;
+  std::vector<std::thread> threads_;
 };
 
 }  // namespace essgraph::server

@@ -144,16 +144,23 @@ TEST_F(DriveClientTest, AScriptOfPathBehaviourAndStopIsAcceptedWithContinuousTak
     EXPECT_GE(at, static_cast<std::uint32_t>(s["sent_at_s"].get<double>() * 30)) << s.dump();
     EXPECT_GT(at, previous);
     previous = at;
+    // A stop that finds the character standing already (the plan went through the idle clip) ends the
+    // stream where it is: no frame of its own.
+    const bool ends_here =
+        i == 2 && at == r["frame_count"].get<std::uint32_t>() && r["segments"].back()["label"] == "idle";
+    if (ends_here) continue;
     EXPECT_TRUE(s["steer_ms"].is_number()) << s.dump();
     for (const char* k : {"at_s", "takes_over_at", "code", "message", "steer_ms", "search_ms"})
       EXPECT_TRUE(s.contains(k)) << k;
   }
-  EXPECT_LT(previous, r["frame_count"].get<std::uint32_t>());  // the stop's frames were streamed
+  EXPECT_LE(previous, r["frame_count"].get<std::uint32_t>());
+  EXPECT_EQ(r["segments"].back()["label"], "idle") << "stop ends standing";
   const json& c = r["continuity"];
   EXPECT_EQ(c["ok"], true) << c.dump();
   EXPECT_EQ(c["failures"], 0);
   EXPECT_EQ(c["at_takeover"].size(), 3u);
-  for (const json& t : c["at_takeover"]) EXPECT_EQ(t["measured"], true);
+  for (const json& t : c["at_takeover"])
+    if (t["index"] != r["frame_count"]) EXPECT_EQ(t["measured"], true) << t.dump();
   for (const char* k : {"max_root_step_m", "max_vertex_step_m", "max_root_step_at_takeover_m",
                         "max_vertex_step_at_takeover_m", "root_bound_m", "vertex_bound_m"})
     EXPECT_TRUE(c[k].is_number()) << k;
