@@ -234,6 +234,22 @@ void FillSegments(const Plan& plan, google::protobuf::RepeatedPtrField<v1::PlanS
   }
 }
 
+/// The plan's figures, in a Header or a PlanUpdate (the same field names): the cost of `whole` (the
+/// stream's plan), the search's figures of `gen` (the plan generation running).
+template <typename M>
+void FillFigures(const Plan& whole, const Plan& gen, M* m) {
+  m->set_cost(whole.cost);
+  m->set_cost_absolute(whole.cost_absolute);
+  m->set_path_error_mean_m(gen.path_error_mean_m);
+  m->set_path_error_max_m(gen.path_error_max_m);
+  m->set_path_remaining_m(gen.path_remaining_m);
+  m->set_label_mismatch_frames(gen.label_mismatch_frames);
+  m->set_optimal(gen.optimal);
+  m->set_search_ms(gen.search_ms);
+  m->set_expansions(gen.expansions);
+  m->set_cut(gen.cut);
+}
+
 /// The rest of `path` from arc length s on, with `label` over all of it (a behaviour command).
 PathConstraint RestOfPath(const PathConstraint& path, double s, const std::string& label) {
   PathConstraint rest;
@@ -403,19 +419,10 @@ void SynthSession::FillHeader(const Plan& plan) {
   h.set_first_index(first_);
   h.set_live(live_);
   h.set_planned_frames(plan.frames);
-  h.set_cut(plan.cut);
   FillSegments(plan, h.mutable_segments());
-  h.set_cost(plan.cost);
-  h.set_cost_absolute(plan.cost_absolute);
-  h.set_path_error_mean_m(plan.path_error_mean_m);
-  h.set_path_error_max_m(plan.path_error_max_m);
-  h.set_path_remaining_m(plan.path_remaining_m);
-  h.set_label_mismatch_frames(plan.label_mismatch_frames);
+  FillFigures(plan, plan, &h);
   for (double e : plan.timing_error_frames) h.add_timing_error_frames(e);
   h.set_timing_error_max_frames(plan.timing_error_max_frames);
-  h.set_optimal(plan.optimal);
-  h.set_search_ms(plan.search_ms);
-  h.set_expansions(plan.expansions);
   h.set_dataset(ds_->dataset.name);
   h.set_content_hash(ds_->content_hash);
   h.mutable_encoding()->set_quantization_bits(bits_);
@@ -478,16 +485,7 @@ v1::PlanUpdate SynthSession::UpdateLocked(std::uint32_t replaced_from) {
     u.add_root_trajectory_xz(static_cast<float>(trajectory_[k].y()));
   }
   described_ = static_cast<std::uint32_t>(trajectory_.size());
-  u.set_cost(whole.cost);
-  u.set_cost_absolute(whole.cost_absolute);
-  u.set_path_error_mean_m(gen.path_error_mean_m);
-  u.set_path_error_max_m(gen.path_error_max_m);
-  u.set_path_remaining_m(gen.path_remaining_m);
-  u.set_label_mismatch_frames(gen.label_mismatch_frames);
-  u.set_optimal(gen.optimal);
-  u.set_search_ms(gen.search_ms);
-  u.set_expansions(gen.expansions);
-  u.set_cut(gen.cut);
+  FillFigures(whole, gen, &u);
   u.set_replaced_from(replaced_from);
   u.set_generation(generation_);
   return u;

@@ -23,31 +23,22 @@ namespace {
 
 constexpr std::uint32_t kCap = 3;
 
-class LiveStreamTest : public ::testing::Test {
- protected:
-  static void SetUpTestSuite() {
+class LiveStreamTest : public inproc::SharedServerTest<LiveStreamTest> {
+ public:
+  static ServerOptions Options() {
     ServerOptions o;
     o.service.max_streams = kCap;
-    auto s = inproc::StartSeededServer(o);
-    ASSERT_TRUE(s.ok()) << s.status().ToString();
-    server_ = std::move(*s).release();
-    channel_ = inproc::ChannelTo(*server_);
+    return o;
   }
-  static void TearDownTestSuite() {
-    delete server_;
-    server_ = nullptr;
-  }
+
+ protected:
   std::unique_ptr<v1::EssGraph::Stub> Stub() { return v1::EssGraph::NewStub(channel_); }
   static std::shared_ptr<const ServingDataset> Builtin() {
     auto ready = server_->registry().Ready("builtin");
     EXPECT_TRUE(ready.ok());
     return *ready;
   }
-  static EssGraphServer* server_;
-  static std::shared_ptr<grpc::Channel> channel_;
 };
-EssGraphServer* LiveStreamTest::server_ = nullptr;
-std::shared_ptr<grpc::Channel> LiveStreamTest::channel_;
 
 /// A walk-then-run S-curve of about 9 m, with a budget of its own (so no other test's plan is cached).
 v1::SynthesizeRequest SCurve(std::uint32_t budget_ms) {
