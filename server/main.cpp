@@ -15,7 +15,10 @@ void OnSignal(int) { g_stop = 1; }
 int main(int argc, char** argv) {
   essgraph::server::ServerOptions opt;
   CLI::App app{"essgraph-server: essential-graph motion synthesis over gRPC (essgraph.v1)"};
-  app.add_option("--listen", opt.listen, "HOST:PORT to listen on (default 0.0.0.0:50051)");
+  app.add_option("--listen", opt.listen, "HOST:PORT to listen on (default 127.0.0.1:50051, loopback only)");
+  std::string reflection = "on";
+  app.add_option("--reflection", reflection, "serve gRPC server reflection, v1 and v1alpha (on|off, default on)")
+      ->check(CLI::IsMember({"on", "off"}));
   app.add_option("--cache-dir", opt.cache_dir, "where graph files are cached (default ./essgraph-cache)");
   app.add_option("--datasets", opt.datasets_file, "datasets config: {\"datasets\": [{\"name\": ..., \"spec\": ...}]}");
   app.add_option("--max-streams", opt.service.max_streams, "concurrent Synthesize streams (default 64)")
@@ -60,6 +63,7 @@ int main(int argc, char** argv) {
     return app.exit(e) == 0 ? 0 : 2;
   }
   opt.service.encode_cache_bytes = encode_cache_mb << 20;
+  opt.reflection = reflection == "on";
   std::signal(SIGTERM, OnSignal);
   std::signal(SIGINT, OnSignal);
   auto server = essgraph::server::EssGraphServer::Start(opt);

@@ -2,6 +2,7 @@
 
 #include <google/protobuf/descriptor.h>
 #include <google/protobuf/descriptor.pb.h>
+#include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/impl/server_builder_option.h>
 #include <grpcpp/impl/server_builder_plugin.h>
 #include <grpcpp/impl/server_initializer.h>
@@ -79,12 +80,22 @@ class ReflectionV1Plugin final : public grpc::ServerBuilderPlugin {
   std::shared_ptr<ReflectionV1Service> service_ = std::make_shared<ReflectionV1Service>();
 };
 
-class ReflectionV1Option final : public grpc::ServerBuilderOption {
+class ReflectionOption final : public grpc::ServerBuilderOption {
  public:
+  explicit ReflectionOption(bool on) : on_(on) {}
   void UpdateArguments(grpc::ChannelArguments* /*args*/) override {}
   void UpdatePlugins(std::vector<std::unique_ptr<grpc::ServerBuilderPlugin>>* plugins) override {
+    // Linking libgrpc++_reflection registers gRPC's v1alpha plugin for every server the process builds
+    // (a static initializer); this builder keeps exactly one when reflection is on and none when off.
+    std::erase_if(*plugins, [](const auto& p) { return p->name() == kV1alphaPlugin; });
+    if (!on_) return;
+    plugins->push_back(std::make_unique<grpc::reflection::ProtoServerReflectionPlugin>());
     plugins->push_back(std::make_unique<ReflectionV1Plugin>());
   }
+
+ private:
+  static constexpr const char* kV1alphaPlugin = "proto_server_reflection";
+  bool on_;
 };
 
 }  // namespace
@@ -151,6 +162,6 @@ ReflectionV1Service::ServerReflectionInfo(grpc::CallbackServerContext* /*ctx*/) 
   return new ReflectionReactor(*this);
 }
 
-void AddReflectionV1(grpc::ServerBuilder& builder) { builder.SetOption(std::make_unique<ReflectionV1Option>()); }
+void SetReflection(grpc::ServerBuilder& builder, bool on) { builder.SetOption(std::make_unique<ReflectionOption>(on)); }
 
 }  // namespace essgraph::server

@@ -38,9 +38,10 @@ class ReflectionV1Service final : public grpc::reflection::v1::ServerReflection:
   std::atomic<const std::vector<std::string>*> services_{nullptr};
 };
 
-/// Makes the server that `builder` builds serve ReflectionV1Service, its list_services answering with
-/// every service that server registers (the list is read once the server has started, so it includes
-/// health, both reflection services and this one).
-void AddReflectionV1(grpc::ServerBuilder& builder);
+/// With `on`, makes the server that `builder` builds serve reflection as v1alpha (gRPC's plugin) and v1
+/// (ReflectionV1Service, its list_services answering with every service that server registers: the list
+/// is read once the server has started, so it includes health and both reflection services); without,
+/// neither.
+void SetReflection(grpc::ServerBuilder& builder, bool on);
 
 }  // namespace essgraph::server

@@ -1,6 +1,5 @@
 #include "server.h"
 
-#include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/health_check_service_interface.h>
 #include <spdlog/spdlog.h>
 
@@ -18,9 +17,8 @@ StatusOr<std::unique_ptr<EssGraphServer>> EssGraphServer::Start(const ServerOpti
   if (!opt.datasets_file.empty()) ESSGRAPH_RETURN_IF_ERROR(s->registry_->AddFromConfig(opt.datasets_file));
   s->service_ = std::make_unique<EssGraphService>(*s->registry_, opt.service);
   grpc::EnableDefaultHealthCheckService(true);
-  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
-  AddReflectionV1(builder);  // grpc.reflection.v1 beside the v1alpha plugin
+  SetReflection(builder, opt.reflection);  // grpc.reflection.v1 and v1alpha, or neither
   builder.AddListeningPort(opt.listen, grpc::InsecureServerCredentials(), &s->port_);
   builder.SetMaxReceiveMessageSize(opt.max_request_bytes);
   if (opt.max_connection_age_s > 0) {
@@ -36,9 +34,9 @@ StatusOr<std::unique_ptr<EssGraphServer>> EssGraphServer::Start(const ServerOpti
   s->registry_->StartBuilding();
   spdlog::info(
       "essgraph-server listening on {} (port {}), cache {}, max {} streams, {} plan threads, default plan "
-      "budget {} ms",
+      "budget {} ms, reflection {}",
       opt.listen, s->port_, opt.cache_dir, opt.service.max_streams, s->service_->plan_threads(),
-      opt.service.limits.default_budget_ms);
+      opt.service.limits.default_budget_ms, opt.reflection ? "on" : "off");
   return s;
 }
 

@@ -12,7 +12,10 @@
 namespace essgraph::server {
 
 struct ServerOptions {
-  std::string listen = "0.0.0.0:50051";
+  /// Loopback by default: a server reachable from other machines is asked for (the container image and
+  /// the manifests pass 0.0.0.0:50051).
+  std::string listen = "127.0.0.1:50051";
+  bool reflection = true;  ///< serve grpc.reflection v1 and v1alpha (--reflection on|off)
   std::string cache_dir = "essgraph-cache";
   std::string datasets_file;  ///< optional config; "builtin" is always served
   ServiceOptions service;

@@ -94,6 +94,9 @@ spec:
             - /var/lib/essgraph/cache
             - --datasets
             - /etc/essgraph/datasets.json
+            # No server reflection in the cluster (grpcurl against a local server still has it).
+            - --reflection
+            - "off"
             # The issue-6 goal: 64 concurrent streams on 2 cores; more get RESOURCE_EXHAUSTED at once
             # (Envoy then retries them on another replica).
             - --max-streams

@@ -194,5 +194,31 @@ TEST_F(Reflection, V1AnswersSeveralRequestsOnOneStreamEachOnItsOwn) {
   EXPECT_TRUE(responses[3].has_list_services_response());
 }
 
+TEST(ReflectionOff, NeitherVersionIsServedWithReflectionOff) {
+  ServerOptions o;
+  o.reflection = false;
+  auto server = inproc::StartSeededServer(o);
+  ASSERT_TRUE(server.ok()) << server.status().ToString();
+  const auto channel = inproc::ChannelTo(**server);
+  for (const char* method : {"/grpc.reflection.v1.ServerReflection/ServerReflectionInfo",
+                             "/grpc.reflection.v1alpha.ServerReflection/ServerReflectionInfo"}) {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(20));
+    const grpc::internal::RpcMethod m(method, grpc::internal::RpcMethod::BIDI_STREAMING, channel);
+    std::unique_ptr<Stream> stream(
+        grpc::internal::ClientReaderWriterFactory<rv1::ServerReflectionRequest, rv1::ServerReflectionResponse>::Create(
+            channel.get(), m, &ctx));
+    stream->Write(ListServices());
+    stream->WritesDone();
+    rv1::ServerReflectionResponse resp;
+    EXPECT_FALSE(stream->Read(&resp)) << method;
+    EXPECT_EQ(stream->Finish().error_code(), grpc::StatusCode::UNIMPLEMENTED) << method;
+  }
+  // The service itself is there.
+  grpc::ClientContext ctx;
+  v1::ListDatasetsResponse datasets;
+  EXPECT_TRUE(v1::EssGraph::NewStub(channel)->ListDatasets(&ctx, v1::ListDatasetsRequest(), &datasets).ok());
+}
+
 }  // namespace
 }  // namespace essgraph::server
