@@ -51,6 +51,9 @@ int main(int argc, char** argv) {
   app.add_option("--max-connection-age", opt.max_connection_age_s,
                  "seconds after which a connection is closed (GOAWAY) so clients rebalance (default 0: never)")
       ->check(CLI::NonNegativeNumber);
+  app.add_option("--max-connection-idle", opt.max_connection_idle_s,
+                 "close a connection with no call for this many seconds (default 60; 0: never)")
+      ->check(CLI::Range(0.0, 86400.0));
   app.add_option("--max-connection-age-grace", opt.max_connection_age_grace_s,
                  "seconds streams of an aged connection get to finish (default 30)")
       ->check(CLI::NonNegativeNumber);

@@ -21,6 +21,8 @@ StatusOr<std::unique_ptr<EssGraphServer>> EssGraphServer::Start(const ServerOpti
   SetReflection(builder, opt.reflection);  // grpc.reflection.v1 and v1alpha, or neither
   builder.AddListeningPort(opt.listen, grpc::InsecureServerCredentials(), &s->port_);
   builder.SetMaxReceiveMessageSize(opt.max_request_bytes);
+  if (opt.max_connection_idle_s > 0)
+    builder.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_IDLE_MS, static_cast<int>(opt.max_connection_idle_s * 1000));
   if (opt.max_connection_age_s > 0) {
     builder.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_AGE_MS, static_cast<int>(opt.max_connection_age_s * 1000));
     builder.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_AGE_GRACE_MS,

@@ -26,6 +26,9 @@ struct ServerOptions {
   /// re-resolve and find new replicas; streams in flight get max_connection_age_grace_s. 0: never.
   double max_connection_age_s = 0;
   double max_connection_age_grace_s = 30;
+  /// A connection with no call for this long is closed (GOAWAY; a gRPC client reconnects on its next
+  /// call), so idle clients do not hold sockets and their buffers. 0: never.
+  double max_connection_idle_s = 60;
 };
 
 /// The name under which grpc.health.v1 reports the synthesis service (besides the server-wide "").

@@ -379,5 +379,26 @@ TEST_F(LiveStreamTest, DriveTakesOverWhereItSaysWithContinuousMotion) {
   EXPECT_TRUE(std::find(labels.begin(), labels.end(), "idle") != labels.end()) << sd->dataset.clips[clip.value].name;
 }
 
+TEST(ConnectionIdle, AnIdleConnectionIsClosedAndTheClientReconnects) {
+  ServerOptions o;
+  o.max_connection_idle_s = 0.3;
+  auto server = inproc::StartSeededServer(o);
+  ASSERT_TRUE(server.ok()) << server.status().ToString();
+  const auto channel = inproc::ChannelTo(**server);
+  auto list = [&] {
+    grpc::ClientContext ctx;
+    v1::ListDatasetsResponse r;
+    return v1::EssGraph::NewStub(channel)->ListDatasets(&ctx, v1::ListDatasetsRequest(), &r).ok();
+  };
+  ASSERT_TRUE(list());
+  EXPECT_EQ(channel->GetState(false), GRPC_CHANNEL_READY);
+  // The server closes the idle connection (GOAWAY): the channel leaves READY by itself.
+  const auto until = std::chrono::system_clock::now() + std::chrono::seconds(20);
+  while (channel->GetState(false) == GRPC_CHANNEL_READY && std::chrono::system_clock::now() < until)
+    channel->WaitForStateChange(GRPC_CHANNEL_READY, until);
+  EXPECT_NE(channel->GetState(false), GRPC_CHANNEL_READY);
+  EXPECT_TRUE(list()) << "the next call reconnects";
+}
+
 }  // namespace
 }  // namespace essgraph::server
