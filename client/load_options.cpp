@@ -1,12 +1,17 @@
 #include "load_options.h"
 
+#include <grpcpp/grpcpp.h>
+
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <map>
 #include <nlohmann/json.hpp>
 
 #include "client_common.h"
 #include "constraint_json.h"
+#include "essgraph/v1/essgraph.grpc.pb.h"
 
 namespace essgraph::load {
 namespace {
@@ -236,6 +241,26 @@ v1::PathConstraint SteerPath(const v1::PathConstraint& tmpl, double travelled_m,
   }
   p.set_speed_mps(tmpl.speed_mps());
   return p;
+}
+
+grpc::Status LearnTopologyHashes(const LoadOptions& opt, std::vector<RequestTemplate>* templates) {
+  auto stub = v1::EssGraph::NewStub(grpc::CreateChannel(opt.server, grpc::InsecureChannelCredentials()));
+  std::map<std::string, std::uint64_t> hash;
+  for (RequestTemplate& t : *templates) {
+    const std::string& name = t.request.dataset();
+    if (!hash.count(name)) {
+      grpc::ClientContext ctx;
+      ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+      v1::GetDatasetRequest req;
+      req.set_name(name);
+      v1::GetDatasetResponse resp;
+      if (grpc::Status st = stub->GetDataset(&ctx, req, &resp); !st.ok())
+        return client::Error(st.error_code(), "GetDataset " + name + ": " + st.error_message());
+      hash[name] = resp.dataset().content_hash();
+    }
+    t.request.set_topology_hash(hash[name]);
+  }
+  return grpc::Status::OK;
 }
 
 }  // namespace essgraph::load

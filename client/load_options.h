@@ -81,6 +81,9 @@ grpc::Status BuildTemplates(const LoadOptions& opt, std::vector<RequestTemplate>
 /// targets' times are scaled by 0.85 + 0.3 u3. Same constraint kind, same dataset, a different plan.
 essgraph::v1::SynthesizeRequest VaryRequest(const essgraph::v1::SynthesizeRequest& t, double u1, double u2, double u3);
 
+/// --reuse-topology: sets every template's topology_hash to its dataset's content hash (GetDataset).
+grpc::Status LearnTopologyHashes(const LoadOptions& opt, std::vector<RequestTemplate>* templates);
+
 /// Checks the combination of options (counts, fractions, --burst without --warmup / --ramp / --rate,
 /// --steer-every > 0); INVALID_ARGUMENT otherwise.
 grpc::Status ValidateOptions(const LoadOptions& opt);

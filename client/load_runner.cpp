@@ -12,7 +12,6 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
-#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -885,26 +884,6 @@ grpc::Status Runner::Run(LoadResult* out) {
 }
 
 }  // namespace
-
-grpc::Status LearnTopologyHashes(const LoadOptions& opt, std::vector<RequestTemplate>* templates) {
-  auto stub = v1::EssGraph::NewStub(grpc::CreateChannel(opt.server, grpc::InsecureChannelCredentials()));
-  std::map<std::string, std::uint64_t> hash;
-  for (RequestTemplate& t : *templates) {
-    const std::string& name = t.request.dataset();
-    if (!hash.count(name)) {
-      grpc::ClientContext ctx;
-      ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
-      v1::GetDatasetRequest req;
-      req.set_name(name);
-      v1::GetDatasetResponse resp;
-      if (grpc::Status st = stub->GetDataset(&ctx, req, &resp); !st.ok())
-        return client::Error(st.error_code(), "GetDataset " + name + ": " + st.error_message());
-      hash[name] = resp.dataset().content_hash();
-    }
-    t.request.set_topology_hash(hash[name]);
-  }
-  return grpc::Status::OK;
-}
 
 grpc::Status RunLoad(const LoadOptions& opt, const std::vector<RequestTemplate>& templates, LoadResult* out) {
   Runner runner(opt, templates);

@@ -43,9 +43,6 @@ struct LoadResult {
 
 /// Connects (every channel must become ready within 10 s), runs the load, probes the server before and
 /// after. Fails only when the run cannot start (no connection); stream failures are counted in `out`.
-/// --reuse-topology: sets every template's topology_hash to its dataset's content hash (GetDataset).
-grpc::Status LearnTopologyHashes(const LoadOptions& opt, std::vector<RequestTemplate>* templates);
-
 grpc::Status RunLoad(const LoadOptions& opt, const std::vector<RequestTemplate>& templates, LoadResult* out);
 
 }  // namespace essgraph::load

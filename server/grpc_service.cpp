@@ -275,11 +275,8 @@ class StreamReactor : public Base {
           }
         }
       }
-      planning_ = false;
-      MaybeScheduleLocked();
     }
-    Kick();
-    ReleaseRef();
+    JobDone();
   }
 
   /// On a plan-pool thread: the next horizon of a live plan.
@@ -297,11 +294,8 @@ class StreamReactor : public Base {
       } else {
         QueueUpdateLocked(std::move(*u));
       }
-      planning_ = false;
-      MaybeScheduleLocked();
     }
-    Kick();
-    ReleaseRef();
+    JobDone();
   }
 
   /// On a plan-pool thread: a Drive command.
@@ -330,6 +324,15 @@ class StreamReactor : public Base {
         sr->set_message(out.status().message());
         pending_.push_back(std::move(r));
       }
+    }
+    JobDone();
+  }
+
+  /// The end of a pool job: the stream's next job may start, and writing what the job queued goes to
+  /// the ticker (Kick); then the job's reference goes.
+  void JobDone() {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
       planning_ = false;
       MaybeScheduleLocked();
     }
