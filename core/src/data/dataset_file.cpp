@@ -113,14 +113,14 @@ StatusOr<Dataset> DecodeDataset(std::span<const std::uint8_t> bytes, const std::
     const auto nt = Get<std::uint32_t>(topo + 4);
     if (topo_len != 8 + std::uint64_t(nt) * 12) return DataLossError(name + ": TOPO chunk size mismatch");
     ds.topology.triangles.resize(nt);
-    std::memcpy(ds.topology.triangles.data(), topo + 8, std::size_t(nt) * 12);
+    if (nt) std::memcpy(ds.topology.triangles.data(), topo + 8, std::size_t(nt) * 12);
     std::uint64_t pos_off = 0;
     for (const auto& jc : j.at("clips")) {
       Clip c = ClipFromMeta(jc, ds.topology.num_vertices);
       const auto n = ClipFloats(c, posn_len / 4 - pos_off);
       if (!n) return DataLossError(name + ": POSN chunk shorter than the clips need");
       c.positions.resize(*n);
-      std::memcpy(c.positions.data(), posn + pos_off * 4, *n * 4);
+      if (*n) std::memcpy(c.positions.data(), posn + pos_off * 4, *n * 4);
       pos_off += *n;
       ds.clips.push_back(std::move(c));
     }
@@ -216,7 +216,7 @@ std::optional<StatusOr<Dataset>> ReadInPlace(const std::filesystem::path& path) 
     const auto nt = Get<std::uint32_t>(topo.data() + 4);
     if (topo_len != 8 + std::uint64_t(nt) * 12) return std::nullopt;
     ds.topology.triangles.resize(nt);
-    std::memcpy(ds.topology.triangles.data(), topo.data() + 8, std::size_t(nt) * 12);
+    if (nt) std::memcpy(ds.topology.triangles.data(), topo.data() + 8, std::size_t(nt) * 12);
     std::uint64_t floats = 0;
     for (const auto& jc : j.at("clips")) {
       Clip c = ClipFromMeta(jc, ds.topology.num_vertices);

@@ -137,7 +137,7 @@ StatusOr<BuiltGraph> DecodeGraph(std::span<const std::uint8_t> bytes, const std:
   g.graph.edges.resize(ne);
   g.details.resize(ne);
   g.warp.resize(warp_c.size() / 2);
-  std::memcpy(g.warp.data(), warp_c.data(), warp_c.size());
+  if (!warp_c.empty()) std::memcpy(g.warp.data(), warp_c.data(), warp_c.size());
   for (std::size_t k = 0; k < ne; ++k) {
     EdgeRecord rec;
     std::memcpy(&rec, edge_c.data() + k * sizeof rec, sizeof rec);
@@ -150,9 +150,11 @@ StatusOr<BuiltGraph> DecodeGraph(std::span<const std::uint8_t> bytes, const std:
   }
   g.graph.dist.n = n;
   g.graph.dist.v.resize(nn);
-  std::memcpy(g.graph.dist.v.data(), dist_c.data(), nn * 4);
   g.graph.next.resize(nn);
-  std::memcpy(g.graph.next.data(), next_c.data(), nn * 4);
+  if (nn) {
+    std::memcpy(g.graph.dist.v.data(), dist_c.data(), nn * 4);
+    std::memcpy(g.graph.next.data(), next_c.data(), nn * 4);
+  }
   for (std::uint32_t h : g.graph.next)
     if (h != kNoNode && h >= n) return DataLossError(name + ": next-hop entry out of range");
   g.graph.IndexEdges();

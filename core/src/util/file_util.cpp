@@ -139,6 +139,7 @@ Hash64Stream::Hash64Stream(std::uint64_t seed) : seed_(seed) {
 }
 
 void Hash64Stream::update(const void* data, std::size_t size) {
+  if (size == 0) return;  // data may be null then (an empty vector's), which memcpy must not be given
   const auto* p = static_cast<const std::uint8_t*>(data);
   total_ += size;
   if (buffered_ > 0) {
