@@ -57,5 +57,26 @@ TEST(GraphFile, CorruptTruncatedAndStaleFilesAreRefused) {
   EXPECT_THAT(ReadGraphFile(testing::ScratchDir() / "none.esg").status(), StatusIs(StatusCode::kNotFound));
 }
 
+TEST(GraphFile, AGraphWithoutTransitionsRoundTrips) {
+  // No transition edge, so no warp steps: the decoder copied zero bytes into an empty vector's null data()
+  // (undefined behaviour, reported by UBSan in the sanitizer tree).
+  BuiltGraph g = TinyGraph();
+  BuiltGraph originals = g;
+  originals.graph.edges.clear();
+  originals.details.clear();
+  originals.warp.clear();
+  for (std::size_t k = 0; k < g.graph.edges.size(); ++k)
+    if (g.details[k].kind == EdgeKind::kOriginal) {
+      originals.graph.edges.push_back(g.graph.edges[k]);
+      originals.details.push_back(g.details[k]);
+    }
+  ASSERT_LT(originals.graph.edges.size(), g.graph.edges.size());
+  originals.graph.IndexEdges();
+  auto back = DecodeGraph(EncodeGraph(originals), "g.esg");
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  EXPECT_EQ(back->graph.edges, originals.graph.edges);
+  EXPECT_TRUE(back->warp.empty());
+}
+
 }  // namespace
 }  // namespace essgraph
