@@ -95,8 +95,12 @@ StatusOr<TriMesh> MarchingTetrahedra(const BodyField& field, double h) {
           if (ni == 1 || no == 1) {
             const int lone = ni == 1 ? inside[0] : outside[0];
             const int* others = ni == 1 ? outside : inside;
-            emit(crossing(v[lone], v[others[0]]), crossing(v[lone], v[others[1]]), crossing(v[lone], v[others[2]]),
-                 grad);
+            // Sequenced: creating a crossing numbers its vertex, and the order in which a call's arguments
+            // are evaluated is unspecified (gcc evaluated these right to left, clang left to right).
+            const std::uint32_t c2 = crossing(v[lone], v[others[2]]);
+            const std::uint32_t c1 = crossing(v[lone], v[others[1]]);
+            const std::uint32_t c0 = crossing(v[lone], v[others[0]]);
+            emit(c0, c1, c2, grad);
           } else {
             // Quad ac, ad, bd, bc (a, b inside; c, d outside), split by its shorter diagonal.
             const std::uint32_t ac = crossing(v[inside[0]], v[outside[0]]);
