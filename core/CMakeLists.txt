@@ -65,20 +65,31 @@ target_link_libraries(essgraph_core
   PUBLIC essgraph::base essgraph::constraint_json Eigen3::Eigen Threads::Threads
   PRIVATE OpenMeshCore nlohmann_json::nlohmann_json essgraph_warnings)
 target_compile_definitions(essgraph_core PRIVATE _USE_MATH_DEFINES)
+# No multiply-add is fused behind the code's back: gcc fuses across statements by default, clang within one
+# expression, so on a target whose baseline has FMA (aarch64, -march=native) the two would compute different
+# bits. The AVX2 + FMA kernel below is the one exception, fused by design.
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(essgraph_core PRIVATE -ffp-contract=off)
+endif()
 set_target_properties(essgraph_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 # The batched geodesic kernel (src/synth/geodesic_kernel.inc), compiled twice; nothing else is built with these
 # flags. Both files hold builtins-only code over raw arrays: -fno-math-errno (nothing there reads errno) lets
 # sqrt vectorise and -fno-trapping-math (nothing there reads the floating-point exception flags) lets the
 # selects be if-converted; neither changes a computed value (no reassociation, no approximation, IEEE
 # NaN and infinity kept). The second file also targets AVX2 + FMA and is only called where the CPU has
-# them (runtime dispatch in interpolation.cpp).
+# them (runtime dispatch in interpolation.cpp); it fuses multiply-adds wherever the compiler finds them, so
+# its results agree between compilers within the kernel's tolerance (tests/internal/geodesic_kernel_test.cpp),
+# not bit for bit.
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   set(_kernel_flags -fno-math-errno -fno-trapping-math $<$<NOT:$<CONFIG:Debug>>:-ftree-vectorize>)
   if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
     list(APPEND _kernel_flags $<$<NOT:$<CONFIG:Debug>>:-fvect-cost-model=dynamic>)
+  else()
+    # The kernel combines its validity flags with & on purpose (no branch, so the loop vectorises).
+    list(APPEND _kernel_flags -Wno-bitwise-instead-of-logical)
   endif()
   set_source_files_properties(src/synth/geodesic_kernel_portable.cpp PROPERTIES COMPILE_OPTIONS "${_kernel_flags}")
   if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
-    set_source_files_properties(src/synth/geodesic_kernel_avx2.cpp PROPERTIES COMPILE_OPTIONS "${_kernel_flags};-mavx2;-mfma")
+    set_source_files_properties(src/synth/geodesic_kernel_avx2.cpp PROPERTIES COMPILE_OPTIONS "${_kernel_flags};-mavx2;-mfma;-ffp-contract=fast")
   endif()
 endif()
