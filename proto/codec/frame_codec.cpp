@@ -102,6 +102,10 @@ Status ExtractPositions(const draco::PointCloud& pc, std::vector<float>* xyz) {
   if (att == nullptr) return DataLoss("stream has no POSITION attribute");
   if (att->num_components() != 3)
     return DataLoss("POSITION attribute has " + std::to_string(int(att->num_components())) + " components, expected 3");
+  // Numbers only: Draco would read the bytes of a bool attribute as C++ bools, any value other than 0 or 1
+  // being undefined behaviour.
+  if (att->data_type() <= draco::DT_INVALID || att->data_type() >= draco::DT_BOOL)
+    return DataLoss("POSITION attribute has data type " + std::to_string(int(att->data_type())) + ", not a number");
   const std::uint32_t n = pc.num_points();
   xyz->resize(std::size_t(n) * 3);
   float* dst = xyz->data();
