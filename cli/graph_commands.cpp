@@ -25,6 +25,7 @@ json StatsJson(const GraphStats& s) { return json::parse(GraphStatsJson(s)); }
 json GraphJson(const BuiltGraph& g) {
   return {{"dataset", g.dataset_name},
           {"dataset_hash", HexU64(g.dataset_hash)},
+          {"content_hash", HexU64(GraphContentHash(g))},
           {"nodes", g.graph.n},
           {"edges", g.graph.edges.size()},
           {"edge_fraction", g.stats.edge_fraction},

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "essgraph/util/file_util.h"
 #include "status_matchers.h"
 #include "test_data.h"
@@ -76,6 +78,26 @@ TEST(GraphFile, AGraphWithoutTransitionsRoundTrips) {
   ASSERT_TRUE(back.ok()) << back.status().ToString();
   EXPECT_EQ(back->graph.edges, originals.graph.edges);
   EXPECT_TRUE(back->warp.empty());
+}
+
+TEST(GraphFile, ContentHashIsTheGraphNotItsTimings) {
+  const BuiltGraph g = TinyGraph();
+  const std::uint64_t h = GraphContentHash(g);
+  auto back = DecodeGraph(EncodeGraph(g), "g.esg");
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  EXPECT_EQ(GraphContentHash(*back), h) << "the file holds the whole graph";
+  BuiltGraph timed = g;
+  timed.distance_seconds += 1;
+  timed.graph.build_seconds += 1;
+  EXPECT_EQ(GraphContentHash(timed), h);
+  // One ulp of one edge cost, one first hop, one distance, one warp step, the parameters: another graph.
+  std::vector<BuiltGraph> changed(5, g);
+  changed[0].graph.edges[2].cost = std::nextafter(g.graph.edges[2].cost, 1e9f);
+  changed[1].graph.next[1] = g.graph.next[1] == 0 ? 1 : 0;
+  changed[2].graph.dist.v[5] = std::nextafter(g.graph.dist.v[5], 1e9f);
+  changed[3].warp[0][1] ^= 1;
+  changed[4].params.alpha_relative *= 2;
+  for (std::size_t i = 0; i < changed.size(); ++i) EXPECT_NE(GraphContentHash(changed[i]), h) << i;
 }
 
 }  // namespace

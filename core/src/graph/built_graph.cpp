@@ -27,6 +27,28 @@ long long BuiltGraph::FindEdge(std::uint32_t u, std::uint32_t v) const {
   return it != e && it->v == v ? it - graph.edges.begin() : -1;
 }
 
+std::uint64_t GraphContentHash(const BuiltGraph& g) {
+  Hash64Stream h(g.dataset_hash);
+  auto add = [&h](const auto& value) { h.update(&value, sizeof value); };
+  for (const double x : {g.params.alpha_relative, g.params.alpha, g.params.distance_scale}) add(x);
+  for (const std::uint32_t x : {g.params.l_min, g.params.l_max, g.graph.n}) add(x);
+  h.update(g.clip_frames.data(), g.clip_frames.size() * sizeof(std::uint32_t));
+  for (std::size_t k = 0; k < g.graph.edges.size(); ++k) {
+    const GraphEdge& e = g.graph.edges[k];
+    add(e.u);
+    add(e.v);
+    add(e.cost);
+    const EdgeDetail d = k < g.details.size() ? g.details[k] : EdgeDetail{};
+    for (const std::uint32_t x :
+         {std::uint32_t(d.kind), std::uint32_t(d.l_src), std::uint32_t(d.l_dst), d.warp_begin, d.warp_len})
+      add(x);
+  }
+  h.update(g.warp.data(), g.warp.size() * 2);
+  h.update(g.graph.dist.v.data(), g.graph.dist.v.size() * sizeof(float));
+  h.update(g.graph.next.data(), g.graph.next.size() * sizeof(std::uint32_t));
+  return h.finish();
+}
+
 Status CheckGraphMatches(const BuiltGraph& g, std::uint64_t dataset_hash, const std::vector<std::uint32_t>& clip_frames,
                          const GraphParams& params) {
   if (g.dataset_hash != dataset_hash)

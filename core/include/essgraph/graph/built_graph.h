@@ -59,6 +59,12 @@ struct BuiltGraph {
   long long FindEdge(std::uint32_t u, std::uint32_t v) const;
 };
 
+/// A hash of what the build computed: the dataset hash, the parameters, the clip layout, every edge (ends,
+/// the bits of its cost, kind, warp lengths and steps), the all-pairs distances and first hops. Not the
+/// timings nor the statistics derived from the rest. Two graphs have the same value exactly when synthesis
+/// sees the same graph in both (`essgraph graph info --json`: `content_hash`).
+std::uint64_t GraphContentHash(const BuiltGraph& g);
+
 /// FAILED_PRECONDITION with the reason if `g` was not built from this dataset (content hash, frame
 /// layout) with these parameters (l_min, l_max, alpha_relative).
 Status CheckGraphMatches(const BuiltGraph& g, std::uint64_t dataset_hash, const std::vector<std::uint32_t>& clip_frames,
