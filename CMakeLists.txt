@@ -13,13 +13,24 @@ endif()
 option(ESSGRAPH_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(ESSGRAPH_BUILD_BENCH "Build the Google Benchmark suites" ON)
 option(ESSGRAPH_WERROR "Treat the project's warnings as errors (CI turns this on)" OFF)
-option(ESSGRAPH_FUZZ "libFuzzer harnesses in fuzz/ (clang only; every target built with ASan + UBSan)" OFF)
-if(ESSGRAPH_FUZZ)
+# The sanitizer tree (scripts/build_san.sh, build-san/): clang 14, every target compiled with ASan + UBSan
+# (fatal: a report fails the run) and libFuzzer's coverage instrumentation, so that one compile of core
+# serves both the sanitized tests and the libFuzzer harnesses of fuzz/. It builds core, the codec, the
+# essgraph tool, their test suites and the harnesses; not the server, the clients or the benchmarks.
+option(ESSGRAPH_SANITIZE "clang ASan + UBSan + libFuzzer tree: core, codec, cli, their tests, fuzz/" OFF)
+if(ESSGRAPH_SANITIZE)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
-    message(FATAL_ERROR "ESSGRAPH_FUZZ needs clang (CMAKE_CXX_COMPILER=clang++); see scripts/fuzz.sh")
+    message(FATAL_ERROR "ESSGRAPH_SANITIZE needs clang (CMAKE_CXX_COMPILER=clang++); see scripts/build_san.sh")
   endif()
-  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -g)
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all
+                      -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
+  # Code that allows for a slow build (the search's wall-clock backstop, synth/plan.h) asks for this.
+  add_compile_definitions(ESSGRAPH_SANITIZED)
+  # Line tables for the reports; assertions on (no NDEBUG): Eigen's index checks and core's asserts are
+  # part of what this tree checks.
+  set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O2 -gline-tables-only")
+  set(ESSGRAPH_BUILD_BENCH OFF CACHE BOOL "" FORCE)
 endif()
 set(ESSGRAPH_SHARED_DATA "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data" CACHE PATH
     "Third-party test data, read in place (never copied into the repository)")
@@ -50,10 +61,9 @@ endif()
 add_subdirectory(core)
 add_subdirectory(proto)
 add_subdirectory(cli)
-add_subdirectory(server)
-add_subdirectory(client)
-if(ESSGRAPH_FUZZ)
-  add_subdirectory(fuzz)
+if(NOT ESSGRAPH_SANITIZE)
+  add_subdirectory(server)
+  add_subdirectory(client)
 endif()
 
 if(ESSGRAPH_BUILD_TESTS)
@@ -66,4 +76,26 @@ if(ESSGRAPH_BUILD_BENCH)
   if(benchmark_FOUND)
     add_subdirectory(bench)
   endif()
+endif()
+
+if(ESSGRAPH_SANITIZE)
+  add_subdirectory(fuzz)
+  # The generated Protobuf + gRPC code is built only where a target needs it (none here).
+  set_target_properties(essgraph_proto PROPERTIES EXCLUDE_FROM_ALL ON)
+  # Every program of the tree carries fuzz/sanitizer_defaults.cpp (UBSan stack traces, LeakSanitizer's
+  # suppressions of third-party leaks), so it behaves the same under ctest, scripts/fuzz.sh or by hand.
+  function(essgraph_add_sanitizer_defaults dir)
+    get_property(targets DIRECTORY ${dir} PROPERTY BUILDSYSTEM_TARGETS)
+    foreach(t IN LISTS targets)
+      get_target_property(type ${t} TYPE)
+      if(type STREQUAL "EXECUTABLE")
+        target_sources(${t} PRIVATE ${PROJECT_SOURCE_DIR}/fuzz/sanitizer_defaults.cpp)
+      endif()
+    endforeach()
+    get_property(subdirs DIRECTORY ${dir} PROPERTY SUBDIRECTORIES)
+    foreach(d IN LISTS subdirs)
+      essgraph_add_sanitizer_defaults(${d})
+    endforeach()
+  endfunction()
+  essgraph_add_sanitizer_defaults(${PROJECT_SOURCE_DIR})
 endif()

@@ -1,5 +1,27 @@
 include(GoogleTest)
 
+# essgraph_gtests(TARGET SHARDS N [FILTER PATTERN] PROPERTIES ...): registers a GoogleTest program of the
+# core suites. Main tree: one ctest test per test case. Sanitizer tree: the program run whole, in N shards
+# (GTEST_TOTAL_SHARDS: one process each, so what a process builds once, the built-in character and its
+# graph, is built N times and not once per test case, which under ASan + UBSan costs 10 s or more), with
+# FILTER as its --gtest_filter.
+function(essgraph_gtests target)
+  cmake_parse_arguments(arg "" "SHARDS;FILTER" "PROPERTIES" ${ARGN})
+  if(NOT ESSGRAPH_SANITIZE)
+    gtest_discover_tests(${target} DISCOVERY_MODE PRE_TEST PROPERTIES ${arg_PROPERTIES})
+    return()
+  endif()
+  if(NOT arg_FILTER)
+    set(arg_FILTER "*")
+  endif()
+  math(EXPR last "${arg_SHARDS} - 1")
+  foreach(shard RANGE ${last})
+    add_test(NAME ${target}_shard${shard} COMMAND ${target} --gtest_filter=${arg_FILTER})
+    set_tests_properties(${target}_shard${shard} PROPERTIES
+                         ENVIRONMENT "GTEST_TOTAL_SHARDS=${arg_SHARDS};GTEST_SHARD_INDEX=${shard}" ${arg_PROPERTIES})
+  endforeach()
+endfunction()
+
 # Real third-party data is read in place from ESSGRAPH_SHARED_DATA; archives are extracted once into
 # the build tree by a ctest fixture. Tests that need data they cannot find report themselves skipped.
 set(ESSGRAPH_TEST_DATA_DIR ${CMAKE_BINARY_DIR}/testdata)
@@ -41,8 +63,19 @@ target_compile_definitions(essgraph_unit_tests PRIVATE
   ESSGRAPH_CLI_DEFAULT="$<TARGET_FILE:essgraph>"
   ESSGRAPH_UNIT_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/unit/golden")
 add_dependencies(essgraph_unit_tests essgraph)
-gtest_discover_tests(essgraph_unit_tests
-  DISCOVERY_MODE PRE_TEST
+# Left out of the sanitizer tree's run (the main tree runs them), for their time under ASan + UBSan
+# (20 s to 100 s each on 2 cores, a quarter of the whole run):
+# - Synthesis.BranchAndBoundFindsTheOptimumThatFullEnumerationFinds enumerates every plan of a request;
+# - the largest real data: every Bandai clip skinned onto a body (BvhDataset.AnyBvhFileBecomesADataset,
+#   BvhDataset.BandaiClipsOnMakeHumanAreOneDataset, MakeHumanSkin.BandaiWalkAndRun) and the 10,002-vertex
+#   crane's distances, graph and interpolation (*RealCrane*, GraphRealData.GraphIsInvariantToMovingAClipOnTheFloor,
+#   InterpolationTest.CraneFrames). The same readers, skinning, distances and graph code run under the
+#   sanitizers in the tests kept, on the smaller real files (a Bandai and a CMU clip, the horse) and on the
+#   built-in character.
+set(ESSGRAPH_SAN_UNIT_FILTER "*:-Synthesis.BranchAndBoundFindsTheOptimumThatFullEnumerationFinds\
+:BvhDataset.AnyBvhFileBecomesADataset:BvhDataset.BandaiClipsOnMakeHumanAreOneDataset:MakeHumanSkin.BandaiWalkAndRun\
+:*RealCrane*:GraphRealData.GraphIsInvariantToMovingAClipOnTheFloor:InterpolationTest.CraneFrames")
+essgraph_gtests(essgraph_unit_tests SHARDS 2 FILTER "${ESSGRAPH_SAN_UNIT_FILTER}"
   PROPERTIES
     FIXTURES_REQUIRED shared_data
     LABELS unit)
@@ -51,40 +84,73 @@ gtest_discover_tests(essgraph_unit_tests
 add_executable(essgraph_internal_tests internal/geodesic_kernel_test.cpp internal/parallel_test.cpp)
 target_link_libraries(essgraph_internal_tests PRIVATE essgraph::core GTest::gtest GTest::gtest_main essgraph_warnings)
 target_include_directories(essgraph_internal_tests PRIVATE ${PROJECT_SOURCE_DIR}/core/src)
-gtest_discover_tests(essgraph_internal_tests
-  DISCOVERY_MODE PRE_TEST
+essgraph_gtests(essgraph_internal_tests SHARDS 1
   PROPERTIES
     LABELS unit)
 
-# The server's plain parts (caches, plan pool, status mapping) without a network.
-add_executable(essgraph_server_tests server/server_parts_test.cpp)
-target_link_libraries(essgraph_server_tests PRIVATE essgraph::server GTest::gtest GTest::gtest_main essgraph_warnings)
-gtest_discover_tests(essgraph_server_tests
-  DISCOVERY_MODE PRE_TEST
-  PROPERTIES
-    LABELS unit)
+if(NOT ESSGRAPH_SANITIZE)
+  # The server's plain parts (caches, plan pool, status mapping) without a network.
+  add_executable(essgraph_server_tests server/server_parts_test.cpp)
+  target_link_libraries(essgraph_server_tests PRIVATE essgraph::server GTest::gtest GTest::gtest_main essgraph_warnings)
+  gtest_discover_tests(essgraph_server_tests
+    DISCOVERY_MODE PRE_TEST
+    PROPERTIES
+      LABELS unit)
+endif()
 
 # The constraint-file parser alone (core/constraint_json): linked without core, as the thin clients link it.
 add_executable(essgraph_constraint_json_tests constraint_json/constraint_json_test.cpp)
 target_link_libraries(essgraph_constraint_json_tests PRIVATE essgraph::constraint_json GTest::gtest GTest::gtest_main
                       essgraph_warnings)
-gtest_discover_tests(essgraph_constraint_json_tests
-  DISCOVERY_MODE PRE_TEST
+essgraph_gtests(essgraph_constraint_json_tests SHARDS 1
   PROPERTIES
     LABELS unit)
 
 # The wire contract and the Draco frame codec (proto/). Golden files live in tests/codec/golden and are
 # regenerated by running the test binary with ESSGRAPH_REGENERATE_GOLDEN=1 (see tests/codec/codec_test.cpp).
-add_executable(essgraph_codec_tests codec/codec_test.cpp codec/proto_test.cpp)
-target_link_libraries(essgraph_codec_tests PRIVATE essgraph::codec essgraph::proto GTest::gmock GTest::gtest GTest::gtest_main
-                      essgraph_warnings)
+# The sanitizer tree builds the codec's tests only (the generated Protobuf code is not ours to check).
+if(ESSGRAPH_SANITIZE)
+  add_executable(essgraph_codec_tests codec/codec_test.cpp)
+  target_link_libraries(essgraph_codec_tests PRIVATE essgraph::codec GTest::gmock GTest::gtest GTest::gtest_main
+                        essgraph_warnings)
+else()
+  add_executable(essgraph_codec_tests codec/codec_test.cpp codec/proto_test.cpp)
+  target_link_libraries(essgraph_codec_tests PRIVATE essgraph::codec essgraph::proto GTest::gmock GTest::gtest
+                        GTest::gtest_main essgraph_warnings)
+endif()
 target_include_directories(essgraph_codec_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/common)
 target_compile_definitions(essgraph_codec_tests PRIVATE
   ESSGRAPH_CODEC_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/codec/golden")
-gtest_discover_tests(essgraph_codec_tests
-  DISCOVERY_MODE PRE_TEST
+essgraph_gtests(essgraph_codec_tests SHARDS 1
   PROPERTIES
     LABELS codec)
+
+# gcc and clang compute the same (tests/compilers/compare_compilers.py): the built-in character, its graph
+# and a plan made by the main tree's essgraph (gcc, ESSGRAPH_GCC_BUILD) and by this tree's (clang), compared
+# bit for bit. Skipped when the main tree has no essgraph.
+find_program(ESSGRAPH_PYTHON3 python3)
+if(NOT ESSGRAPH_PYTHON3)
+  set(ESSGRAPH_PYTHON3 python3)  # fails visibly: scripts/setup.sh installs python3
+endif()
+if(ESSGRAPH_SANITIZE)
+  set(ESSGRAPH_GCC_BUILD "${PROJECT_SOURCE_DIR}/build" CACHE PATH
+      "The main (gcc) build tree whose essgraph compilers_agree compares with this tree's")
+  add_test(NAME compilers_agree
+           COMMAND ${ESSGRAPH_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/compilers/compare_compilers.py
+                   --gcc ${ESSGRAPH_GCC_BUILD}/cli/essgraph --clang $<TARGET_FILE:essgraph>
+                   --gcc-graph ${ESSGRAPH_GCC_BUILD}/testdata/builtin_default.esg
+                   --clang-graph ${ESSGRAPH_TEST_DATA_DIR}/builtin_default.esg
+                   --path ${PROJECT_SOURCE_DIR}/docs/examples/walk_then_run.json
+                   --work ${ESSGRAPH_TEST_DATA_DIR}/compilers)
+  set_tests_properties(compilers_agree PROPERTIES LABELS unit FIXTURES_REQUIRED shared_data SKIP_RETURN_CODE 77)
+endif()
+
+# The sanitizer tree (ESSGRAPH_SANITIZE, scripts/build_san.sh) stops here: the suites above, under ASan +
+# UBSan, and the fuzz runs of fuzz/CMakeLists.txt. The server, the clients and their suites, the deployment
+# checks and the format check are the main tree's.
+if(ESSGRAPH_SANITIZE)
+  return()
+endif()
 
 # Where the binaries and the example constraint files are, for tests that run them (tests/common/subprocess.h).
 set(ESSGRAPH_PROCESS_TEST_DEFINITIONS
@@ -150,10 +216,6 @@ gtest_discover_tests(essgraph_client_tests
 # Container image and Kubernetes deployment (docker/, deploy/; issue 7): what can be checked without a
 # container engine or a cluster (tests/deploy/check_deploy.py, Python 3 + PyYAML from packages.txt).
 # A part that cannot run here (no kubectl; no jq) exits 77 and is reported skipped, with the reason.
-find_program(ESSGRAPH_PYTHON3 python3)
-if(NOT ESSGRAPH_PYTHON3)
-  set(ESSGRAPH_PYTHON3 python3)  # fails visibly: scripts/setup.sh installs python3
-endif()
 set(ESSGRAPH_DEPLOY_CHECK ${CMAKE_CURRENT_SOURCE_DIR}/deploy/check_deploy.py)
 add_test(NAME deploy_manifests
          COMMAND ${ESSGRAPH_PYTHON3} ${ESSGRAPH_DEPLOY_CHECK} --repo ${CMAKE_SOURCE_DIR}

@@ -109,15 +109,24 @@ struct SearchOptions {
 /// 50 ms budget take 150 ms on the Bandai graph: its frames have 4x the transitions.)
 inline constexpr double kSearchWorkPerMs = 20000;
 
+/// How much slower than the reference machine a build runs by design: 50 in the sanitizer tree
+/// (ESSGRAPH_SANITIZE: ASan, UBSan and coverage make the search 20-40x slower), else 1. It widens the
+/// wall-clock backstop below, so that a sanitized build makes the plans a release build makes.
+#ifdef ESSGRAPH_SANITIZED
+inline constexpr double kBuildSlowdown = 50;
+#else
+inline constexpr double kBuildSlowdown = 1;
+#endif
+
 /// Search options for a budget of `ms` milliseconds as a deterministic work budget: max_work =
 /// kSearchWorkPerMs x ms, so the same request gives the same plan on any machine and under any load;
-/// the wall clock (10 ms + 1 s of search time) only stops a search on a machine many times slower or
-/// busier than the reference, and says so (Plan::cut). Both essgraph synth and the service use it, so
-/// their plans agree.
+/// the wall clock ((10 ms + 1 s) x kBuildSlowdown of search time) only stops a search on a machine many
+/// times slower or busier than the reference, and says so (Plan::cut). Both essgraph synth and the
+/// service use it, so their plans agree.
 inline SearchOptions SearchOptionsForBudget(double ms) {
   SearchOptions o;
   o.max_work = static_cast<std::uint64_t>(std::max(1.0, ms * kSearchWorkPerMs));
-  o.budget_ms = 10 * ms + 1000;
+  o.budget_ms = (10 * ms + 1000) * kBuildSlowdown;
   return o;
 }
 
