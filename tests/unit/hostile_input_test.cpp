@@ -147,6 +147,20 @@ TEST(HostileMesh, PlyFormatWithoutVersionIsRefusedNotLoopedOn) {
   EXPECT_EQ(m->positions.rows(), 3);
 }
 
+TEST(HostileMesh, PlyHeaderWithControlBytesIsRefusedNotLoopedOn) {
+  // Found by fuzz/mesh_reader_fuzz.cpp: NUL bytes and a form feed inside the element line made OpenMesh's
+  // PLY reader loop forever (writing errors into the captured stream until memory ran out).
+  const std::string nul(
+      "ply\nformat ascii 1.0\nelement ve\0\0\0\0\x01\0`\xd0\0\x0cX\x16\0\0\0\0\0\0rtex 3\n"
+      "property float xWUUUUU\nend_header\n0 0 0\n1 2\n",
+      100);
+  const fs::path p = Write(testing::ScratchDir() / "nul.ply", nul);
+  EXPECT_THAT(ReadMeshFile(p), StatusIs(StatusCode::kInvalidArgument, HasSubstr("nul.ply:3")));
+  const fs::path ff = Write(testing::ScratchDir() / "ff.ply",
+                            "ply\nformat ascii 1.0\nelement vertex\f3\nproperty float x\nend_header\n0\n1\n2\n");
+  EXPECT_THAT(ReadMeshFile(ff), StatusIs(StatusCode::kInvalidArgument, HasSubstr("control byte")));
+}
+
 TEST(HostileMesh, Utf8BomDoesNotDropTheFirstObjVertex) {
   const fs::path p = Write(testing::ScratchDir() / "bom.obj", "\xEF\xBB\xBF" + kTetObj);
   const auto m = ReadMeshFile(p);

@@ -219,10 +219,10 @@ int PlyTypeBytes(std::string_view t) {
 
 /// The PLY header checked before OpenMesh reads the file, because OpenMesh trusts it: a format line
 /// without a version makes its reader loop forever, and it reserves memory for every declared element
-/// count. Refused: no "ply" line, a format other than ascii / binary_little_endian /
-/// binary_big_endian 1.0, unknown property types, elements above the limits, and element counts that
-/// the bytes after the header cannot hold (a binary element takes the sum of its property sizes, a list
-/// at least its count; an ASCII value at least one byte).
+/// count. Refused: control bytes in the header (only tab and CR besides printable text), no "ply" line, a format other
+/// than ascii / binary_little_endian / binary_big_endian 1.0, unknown property types, elements above the limits, and
+/// element counts that the bytes after the header cannot hold (a binary element takes the sum of its property sizes, a
+/// list at least its count; an ASCII value at least one byte).
 Status CheckPlyHeader(const fs::path& path) {
   ESSGRAPH_ASSIGN_OR_RETURN(const std::string file_text, ReadFileText(path));
   const std::string_view text = file_text;
@@ -244,6 +244,13 @@ Status CheckPlyHeader(const fs::path& path) {
     const std::string_view l = text.substr(pos, eol - pos);
     pos = eol + 1;
     ++line;
+    // The header is text: OpenMesh splits its words at every isspace byte (a form feed too, which the
+    // words below do not), and a NUL inside an element line made its reader loop forever.
+    if (std::any_of(l.begin(), l.end(), [](char c) {
+          const auto u = static_cast<unsigned char>(c);
+          return (u < 0x20 && c != '\t' && c != '\r') || u == 0x7f;
+        }))
+      return fail("PLY header line '" + text_guard::Printable(l) + "' has a control byte (the header is text)");
     std::vector<std::string_view> tok;
     for (std::size_t i = 0; i < l.size();) {
       const std::size_t b = l.find_first_not_of(" \t\r", i);
