@@ -28,7 +28,8 @@ void Check(bool ok) {
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (size < 2) return 0;
   namespace codec = essgraph::codec;
-  const auto encoding = (data[0] & 1) ? codec::FrameEncoding::kTemporalGrid : codec::FrameEncoding::kSequentialPointCloud;
+  const auto encoding =
+      (data[0] & 1) ? codec::FrameEncoding::kTemporalGrid : codec::FrameEncoding::kSequentialPointCloud;
   const std::uint32_t vertices = std::uint32_t(data[1]) + 1;
   codec::FrameStreamDecoder decoder;
   Check(decoder.Start(encoding, vertices, 1.0 / 1024).ok());

@@ -6,6 +6,10 @@
 /// UBSan: the stack of a report, not only its line.
 extern "C" const char* __ubsan_default_options() { return "print_stacktrace=1"; }
 
+/// LeakSanitizer: the suppressions below are not listed at every leak check (libFuzzer checks after any
+/// input that allocated more than it freed).
+extern "C" const char* __lsan_default_options() { return "print_suppressions=0"; }
+
 /// LeakSanitizer: known leaks that are not essgraph's.
 /// - OpenMesh's stream multiplexer: mostream::connect allocates a target that disconnect never frees
 ///   (OpenMesh 9.0, Core/System/mostream.hh). ReadMeshFile (core/src/data/mesh_io.cpp) routes OpenMesh's
