@@ -30,7 +30,7 @@ add_library(essgraph_client_common STATIC ${CMAKE_CURRENT_SOURCE_DIR}/client_com
 target_include_directories(essgraph_client_common PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>)
 target_link_libraries(essgraph_client_common PUBLIC essgraph::base essgraph::proto gRPC::grpc++
                       nlohmann_json::nlohmann_json
-                      PRIVATE essgraph::constraint_json essgraph_warnings)
+                      PRIVATE essgraph::constraint_json CLI11::CLI11 essgraph_warnings)
 target_compile_features(essgraph_client_common PUBLIC cxx_std_20)
 
 # --- essgraph-client ---------------------------------------------------------------------------------

@@ -23,6 +23,7 @@ void AddConnectionOptions(CLI::App& app, ConnectionOptions& conn) {
       ->envname("ESSGRAPH_SERVER");
   app.add_option("--deadline-s", conn.deadline_s, "deadline of the whole call in seconds (default 120)")
       ->check(CLI::PositiveNumber);
+  essgraph::client::AddSecurityOptions(app, conn.security);
 }
 
 void AddDatasets(CLI::App& app, const ConnectionOptions& conn, Action& action) {
@@ -111,6 +112,10 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     const int rc = app.exit(e);
     return rc == 0 ? 0 : 2;
+  }
+  if (grpc::Status st = essgraph::client::LoadSecurity(conn.security); !st.ok()) {
+    essgraph::client::ReportError(st);
+    return 2;
   }
   return action ? action() : 2;
 }

@@ -8,6 +8,7 @@
 
 #include "client_common.h"
 #include "constraint_json.h"
+#include "essgraph/base/json_error.h"
 
 namespace essgraph::client {
 namespace {
@@ -61,8 +62,10 @@ grpc::Status ParseCommand(const json& c, const std::string& where, const std::st
 
 grpc::Status ParseDriveScript(const std::string& text, const std::string& base_dir, std::vector<ScriptCommand>* out) {
   out->clear();
-  const json j = json::parse(text, nullptr, /*allow_exceptions=*/false);
-  if (j.is_discarded()) return InvalidArgument("script: not valid JSON");
+  std::string syntax;
+  const std::optional<json> parsed = ParseJsonText(text, &syntax);
+  if (!parsed) return InvalidArgument("script: " + syntax);
+  const json& j = *parsed;
   if (!j.is_object() || !j.contains("commands") || !j["commands"].is_array())
     return InvalidArgument("script: expected {\"commands\": [...]}");
   for (const auto& [key, value] : j.items())

@@ -35,6 +35,7 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", "essgraph-load 0.1.0");
   app.add_option("--server", o.server, "HOST:PORT of essgraph-server (default localhost:50051)")
       ->envname("ESSGRAPH_SERVER");
+  essgraph::client::AddSecurityOptions(app, o.security);
   app.add_option("--dataset", o.dataset, "dataset of the --path / --poses requests (default builtin)");
   app.add_option("--path", o.path_file, "path constraint JSON (README \"Constraint files\")");
   app.add_option("--poses", o.poses_file, "pose/time constraint JSON; with --path: a 50/50 mix");
@@ -110,6 +111,10 @@ int main(int argc, char** argv) {
     return rc == 0 ? 0 : 2;
   }
   if (steer->count() > 0) o.steer_every_s = steer_every;
+  if (grpc::Status st = essgraph::client::LoadSecurity(o.security); !st.ok()) {
+    std::fprintf(stderr, "essgraph-load: %s\n", st.error_message().c_str());
+    return 2;
+  }
   if (o.burst) {
     for (const char* flag : {"--warmup", "--ramp", "--rate"})
       if (app.count(flag) > 0) {

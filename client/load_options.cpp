@@ -11,6 +11,7 @@
 
 #include "client_common.h"
 #include "constraint_json.h"
+#include "essgraph/base/json_error.h"
 #include "essgraph/v1/essgraph.grpc.pb.h"
 
 namespace essgraph::load {
@@ -92,8 +93,10 @@ grpc::Status ParseMixEntry(const LoadOptions& opt, const json& e, const fs::path
 grpc::Status LoadMix(const LoadOptions& opt, std::vector<RequestTemplate>* out) {
   std::string text;
   if (grpc::Status st = client::ReadFileBytes(opt.mix_file, &text); !st.ok()) return st;
-  json j = json::parse(text, nullptr, /*allow_exceptions=*/false);
-  if (j.is_discarded()) return InvalidArgument(opt.mix_file + ": not valid JSON");
+  std::string syntax;
+  std::optional<json> parsed = ParseJsonText(text, &syntax);
+  if (!parsed) return InvalidArgument(opt.mix_file + ": " + syntax);
+  json j = std::move(*parsed);
   if (j.is_object() && j.contains("requests")) j = j.at("requests");
   if (!j.is_array() || j.empty())
     return InvalidArgument(opt.mix_file + ": expected a non-empty list of {dataset, path|poses, weight}");
@@ -244,7 +247,7 @@ v1::PathConstraint SteerPath(const v1::PathConstraint& tmpl, double travelled_m,
 }
 
 grpc::Status LearnTopologyHashes(const LoadOptions& opt, std::vector<RequestTemplate>* templates) {
-  auto stub = v1::EssGraph::NewStub(grpc::CreateChannel(opt.server, grpc::InsecureChannelCredentials()));
+  auto stub = v1::EssGraph::NewStub(client::MakeChannel(opt.server, opt.security, grpc::ChannelArguments()));
   std::map<std::string, std::uint64_t> hash;
   for (RequestTemplate& t : *templates) {
     const std::string& name = t.request.dataset();

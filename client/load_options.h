@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "client_common.h"
 #include "essgraph/v1/essgraph.pb.h"
 #include "steer_geometry.h"
 
@@ -16,6 +17,7 @@ namespace essgraph::load {
 
 struct LoadOptions {
   std::string server = "localhost:50051";  ///< HOST:PORT
+  client::Security security;               ///< TLS and token (client_common.h)
   std::string dataset = "builtin";         ///< dataset of the --path / --poses requests
   std::string path_file, poses_file;       ///< constraint files (README "Constraint files"); both: a 50/50 mix
   std::string mix_file;                    ///< JSON list of {dataset, path | poses, weight}

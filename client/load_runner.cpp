@@ -657,7 +657,7 @@ grpc::Status Runner::Connect() {
       args.SetInt(GRPC_ARG_HTTP2_BDP_PROBE, 0);
       args.SetInt(GRPC_ARG_HTTP2_STREAM_LOOKAHEAD_BYTES, static_cast<int>(opt_.window_kb * 1024));
     }
-    auto ch = grpc::CreateCustomChannel(opt_.server, grpc::InsecureChannelCredentials(), args);
+    auto ch = client::MakeChannel(opt_.server, opt_.security, args);
     if (!ch->WaitForConnected(std::chrono::system_clock::now() + std::chrono::seconds(10)))
       return client::Error(grpc::StatusCode::UNAVAILABLE, "cannot connect to " + opt_.server + " within 10 s");
     if (i == opt_.connections) {

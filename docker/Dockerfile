@@ -43,11 +43,14 @@ FROM debian:bookworm-slim AS runtime
 #   libre2.so.9 -> libre2-9    libcares.so.2 -> libc-ares2    libssl.so.3, libcrypto.so.3 -> libssl3
 #   libz.so.1 -> zlib1g        libdraco.so.7 -> libdraco7     libOpenMeshCore.so.9.0 -> libopenmesh1
 #   libspdlog.so.1.10 -> libspdlog1.10        libfmt.so.9 -> libfmt9
+#   libprometheus-cpp-core/pull.so.1.0 -> libprometheus-cpp-core1.0, libprometheus-cpp-pull1.0
+#   libcivetweb.so.1, libcivetweb-cpp.so.1 -> libcivetweb1 (the metrics endpoint's HTTP server)
 # jq is a tool, not a library: deploy/base/scripts/graphs.sh reads the datasets file with it.
 RUN apt-get update \
  && apt-get install -y --no-install-recommends \
       libgrpc++1.51 libgrpc29 libprotobuf32 libabsl20220623 libre2-9 libc-ares2 libssl3 zlib1g \
       libdraco7 libopenmesh1 libspdlog1.10 libfmt9 \
+      libprometheus-cpp-core1.0 libprometheus-cpp-pull1.0 libcivetweb1 \
       jq \
  && rm -rf /var/lib/apt/lists/*
 
@@ -73,7 +76,7 @@ WORKDIR /var/lib/essgraph
 # stale) and datasets/ the dataset files the datasets config names. Kubernetes mounts a volume at
 # exactly this path (deploy/base/deployment.yaml).
 VOLUME ["/var/lib/essgraph"]
-EXPOSE 50051
+EXPOSE 50051 9464
 
 # SERVING only once every dataset's graph is ready; a first start that builds graphs takes minutes on
 # large datasets, hence the long start period (failures during it do not count).

@@ -115,6 +115,7 @@ template <typename Base>
 class StreamReactor : public Base {
  public:
   static constexpr bool kDrive = std::is_same_v<Base, grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer>>;
+  static constexpr const char* kMethod = kDrive ? "Drive" : "Synthesize";
   using Clock = std::chrono::steady_clock;
 
   StreamReactor(EssGraphService* svc, grpc::CallbackServerContext* ctx) : svc_(svc), ctx_(ctx), t0_(Clock::now()) {
@@ -125,7 +126,10 @@ class StreamReactor : public Base {
       Fail(UnavailableError("server is shutting down"));
     } else if (open > svc_->opt_.max_streams) {
       Fail(ResourceExhaustedError("too many concurrent streams (" + std::to_string(svc_->opt_.max_streams) + ")"));
+    } else if (StatusOr<const TokenGrant*> g = svc_->Authorize(ctx, std::nullopt); !g.ok()) {
+      Fail(g.status());  // before the request is parsed: a caller without a token gets nothing of the service
     } else {
+      client_ = *g ? (*g)->name : "";
       admitted_ = true;
     }
   }
@@ -196,12 +200,14 @@ class StreamReactor : public Base {
 
   void OnDone() override {
     if (counted_.exchange(false)) --svc_->open_streams_;
+    svc_->metrics_.Finished(kMethod, code_);
     const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0_).count();
     spdlog::info(
         "{} dataset={} constraint={} frames={} bytes={} ttff_ms={:.1f} duration_ms={:.1f} queue_ms={:.1f} "
-        "plan_ms={:.1f} steers={} status={}{}{}",
-        kDrive ? "Drive" : "Synthesize", dataset_, constraint_size_, frames_, bytes_, ttff_ms_, ms, queue_ms_, plan_ms_,
-        steers_, StatusCodeName(code_), message_.empty() ? "" : " message=", message_);
+        "plan_ms={:.1f} steers={}{}{} status={}{}{}",
+        kMethod, dataset_, constraint_size_, frames_, bytes_, ttff_ms_, ms, queue_ms_, plan_ms_, steers_,
+        client_.empty() ? "" : " client=", client_, StatusCodeName(code_),
+        message_.empty() ? "" : " message=", message_);
     std::unique_lock<std::mutex> lock(mu_);
     grpc_done_ = true;
     if (refs_ == 0) {
@@ -228,6 +234,7 @@ class StreamReactor : public Base {
                                          std::string(it->second.data(), it->second.size()) +
                                          "' differs from the request's dataset '" + req.dataset() + "'"));
     }
+    if (StatusOr<const TokenGrant*> g = svc_->Authorize(ctx_, req.dataset()); !g.ok()) return Fail(g.status());
     auto ready = svc_->registry_.Ready(req.dataset());
     if (!ready.ok()) return Fail(ready.status());
     // The plan search runs on the plan pool, never on this (callback) thread: the threads that write
@@ -255,6 +262,7 @@ class StreamReactor : public Base {
       }
     }
     plan_ms_ = std::chrono::duration<double, std::milli>(Clock::now() - started).count();
+    svc_->metrics_.PlanJob("first", queue_ms_ / 1e3, plan_ms_ / 1e3);
     {
       std::lock_guard<std::mutex> lock(mu_);
       if (!session.ok()) {
@@ -280,13 +288,16 @@ class StreamReactor : public Base {
   }
 
   /// On a plan-pool thread: the next horizon of a live plan.
-  void PlanMore() {
+  void PlanMore(Clock::time_point submitted) {
+    const auto started = Clock::now();
     StatusOr<v1::PlanUpdate> u = InternalError("no plan");
     try {
       u = session_->PlanMore();
     } catch (const std::exception& e) {
       u = InternalError(std::string("planning failed: ") + e.what());
     }
+    svc_->metrics_.PlanJob("more", std::chrono::duration<double>(started - submitted).count(),
+                           std::chrono::duration<double>(Clock::now() - started).count());
     {
       std::lock_guard<std::mutex> lock(mu_);
       if (!u.ok()) {
@@ -300,6 +311,7 @@ class StreamReactor : public Base {
 
   /// On a plan-pool thread: a Drive command.
   void Steer(Command c) {
+    const auto started = Clock::now();
     v1::PlanUpdate update;
     StatusOr<SteerOutcome> out = InternalError("no steer");
     try {
@@ -307,6 +319,8 @@ class StreamReactor : public Base {
     } catch (const std::exception& e) {
       out = InternalError(std::string("steering failed: ") + e.what());
     }
+    svc_->metrics_.PlanJob("steer", std::chrono::duration<double>(started - c.arrived).count(),
+                           std::chrono::duration<double>(Clock::now() - started).count());
     {
       std::lock_guard<std::mutex> lock(mu_);
       ++steers_;
@@ -385,7 +399,7 @@ class StreamReactor : public Base {
                           : first_frame_at_ + std::chrono::microseconds(static_cast<long long>(1e6 * decided_s));
     planning_ = true;
     ++refs_;
-    svc_->plans_pool_.Submit([this] { PlanMore(); }, need);
+    svc_->plans_pool_.Submit([this, submitted = Clock::now()] { PlanMore(submitted); }, need);
   }
 
   void SetEndLocked(const grpc::Status& g, StatusCode code) {
@@ -465,7 +479,11 @@ class StreamReactor : public Base {
     if (frames_ == 0) {
       ttff_ms_ = std::chrono::duration<double, std::milli>(now - t0_).count();
       first_frame_at_ = now;
+      svc_->metrics_.FirstFrame(kMethod, ttff_ms_ / 1e3);
     }
+    svc_->metrics_.FrameSent(kMethod, f->draco().size(),
+                             frames_ == 0 ? -1.0 : std::chrono::duration<double>(now - last_frame_at_).count());
+    last_frame_at_ = now;
     ++frames_;
     bytes_ += f->draco().size();
     ++svc_->frames_total_;
@@ -507,8 +525,9 @@ class StreamReactor : public Base {
 
   EssGraphService* svc_;
   grpc::CallbackServerContext* ctx_;
-  Clock::time_point t0_, first_frame_at_;
+  Clock::time_point t0_, first_frame_at_, last_frame_at_;
   std::string dataset_;
+  std::string client_;  ///< the token's name (--auth-tokens), for the log line
   std::mutex mu_;
   std::unique_ptr<SynthSession> session_;
   std::deque<v1::SynthesizeResponse> pending_;
@@ -542,16 +561,18 @@ class DriveReactor final : public StreamReactor<grpc::ServerBidiReactor<grpc::By
 /// A unary call over raw bytes: parse, answer, serialize.
 template <typename Req, typename Resp, typename Fn>
 grpc::ServerUnaryReactor* Unary(grpc::CallbackServerContext* ctx, const char* method, const grpc::ByteBuffer* in,
-                                grpc::ByteBuffer* out, Fn&& fn) {
+                                grpc::ByteBuffer* out, ServiceMetrics& metrics, Fn&& fn) {
   auto* r = ctx->DefaultReactor();
   Req req;
+  grpc::Status st;
   if (!ParseMessage(*in, &req)) {
-    r->Finish(ToGrpc(NotParsed(method, Req::descriptor()->full_name().c_str(), in->Length())));
-    return r;
+    st = ToGrpc(NotParsed(method, Req::descriptor()->full_name().c_str(), in->Length()));
+  } else {
+    Resp resp;
+    st = fn(req, resp);
+    if (st.ok()) *out = SerializeMessage(resp);
   }
-  Resp resp;
-  const grpc::Status st = fn(req, resp);
-  if (st.ok()) *out = SerializeMessage(resp);
+  metrics.Finished(method, static_cast<StatusCode>(st.error_code()));
   r->Finish(st);
   return r;
 }
@@ -559,11 +580,23 @@ grpc::ServerUnaryReactor* Unary(grpc::CallbackServerContext* ctx, const char* me
 EssGraphService::EssGraphService(DatasetRegistry& registry, const ServiceOptions& opt)
     : registry_(registry), opt_(opt), cache_(opt.encode_cache_bytes), plans_pool_(opt.plan_threads, opt.plan_nice) {}
 
+StatusOr<const TokenGrant*> EssGraphService::Authorize(const grpc::CallbackServerContext* ctx,
+                                                       std::optional<std::string_view> dataset) const {
+  if (!opt_.tokens) return static_cast<const TokenGrant*>(nullptr);
+  StatusOr<const TokenGrant*> g = dataset ? opt_.tokens->Authorize(ctx->client_metadata(), *dataset)
+                                          : opt_.tokens->Authenticate(ctx->client_metadata());
+  if (!g.ok()) spdlog::warn("refused a call from {}: {}", ctx->peer(), g.status().ToString());
+  return g;
+}
+
 grpc::ServerUnaryReactor* EssGraphService::ListDatasets(grpc::CallbackServerContext* ctx, const grpc::ByteBuffer* in,
                                                         grpc::ByteBuffer* out) {
   return Unary<v1::ListDatasetsRequest, v1::ListDatasetsResponse>(
-      ctx, "ListDatasets", in, out, [&](const v1::ListDatasetsRequest&, v1::ListDatasetsResponse& resp) {
-        for (const DatasetSnapshot& s : registry_.List()) FillInfo(s, resp.add_datasets());
+      ctx, "ListDatasets", in, out, metrics_, [&](const v1::ListDatasetsRequest&, v1::ListDatasetsResponse& resp) {
+        StatusOr<const TokenGrant*> g = Authorize(ctx, std::nullopt);
+        if (!g.ok()) return ToGrpc(g.status());
+        for (const DatasetSnapshot& s : registry_.List())  // a token sees the datasets it may use
+          if (!*g || (*g)->Allows(s.name)) FillInfo(s, resp.add_datasets());
         return grpc::Status::OK;
       });
 }
@@ -571,7 +604,9 @@ grpc::ServerUnaryReactor* EssGraphService::ListDatasets(grpc::CallbackServerCont
 grpc::ServerUnaryReactor* EssGraphService::GetDataset(grpc::CallbackServerContext* ctx, const grpc::ByteBuffer* in,
                                                       grpc::ByteBuffer* out) {
   return Unary<v1::GetDatasetRequest, v1::GetDatasetResponse>(
-      ctx, "GetDataset", in, out, [&](const v1::GetDatasetRequest& req, v1::GetDatasetResponse& resp) {
+      ctx, "GetDataset", in, out, metrics_, [&](const v1::GetDatasetRequest& req, v1::GetDatasetResponse& resp) {
+        // Permission before existence: a token learns nothing of datasets it may not use.
+        if (StatusOr<const TokenGrant*> g = Authorize(ctx, req.name()); !g.ok()) return ToGrpc(g.status());
         auto s = registry_.Get(req.name());
         if (!s.ok()) return ToGrpc(s.status());
         FillInfo(*s, resp.mutable_dataset());
@@ -612,7 +647,9 @@ grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer>* EssGraphService::Dr
 grpc::ServerUnaryReactor* EssGraphService::GetServerStats(grpc::CallbackServerContext* ctx, const grpc::ByteBuffer* in,
                                                           grpc::ByteBuffer* out) {
   return Unary<v1::GetServerStatsRequest, v1::GetServerStatsResponse>(
-      ctx, "GetServerStats", in, out, [&](const v1::GetServerStatsRequest&, v1::GetServerStatsResponse& resp) {
+      ctx, "GetServerStats", in, out, metrics_,
+      [&](const v1::GetServerStatsRequest&, v1::GetServerStatsResponse& resp) {
+        if (StatusOr<const TokenGrant*> g = Authorize(ctx, std::nullopt); !g.ok()) return ToGrpc(g.status());
         resp.set_resident_memory_bytes(ResidentMemoryBytes());
         resp.set_open_streams(open_streams_);
         resp.set_streams_total(streams_total_);
@@ -629,6 +666,35 @@ grpc::ServerUnaryReactor* EssGraphService::GetServerStats(grpc::CallbackServerCo
         resp.set_dataset_header_streams(dataset_header_streams_);
         return grpc::Status::OK;
       });
+}
+
+std::vector<prometheus::MetricFamily> EssGraphService::CollectState() const {
+  using prometheus::MetricType;
+  const auto one = [](double v) { return std::vector<Sample>{{{}, v}}; };
+  return {
+      Family("essgraph_streams_open", "Synthesize and Drive streams in progress", MetricType::Gauge,
+             one(open_streams_)),
+      Family("essgraph_streams_max", "the admission cap (--max-streams)", MetricType::Gauge, one(opt_.max_streams)),
+      Family("essgraph_plan_queue_length", "plan-pool jobs waiting for a thread", MetricType::Gauge,
+             one(double(plans_pool_.queued()))),
+      Family("essgraph_plans_running", "plan-pool jobs searching now", MetricType::Gauge,
+             one(double(plans_pool_.running()))),
+      Family("essgraph_plan_threads", "threads of the plan pool", MetricType::Gauge, one(plans_pool_.threads())),
+      Family("essgraph_encode_cache_bytes", "encoded frames held by the frame cache", MetricType::Gauge,
+             one(double(cache_.bytes()))),
+      Family("essgraph_encode_cache_budget_bytes", "the frame cache's budget (--encode-cache-mb)", MetricType::Gauge,
+             one(double(opt_.encode_cache_bytes))),
+      Family("essgraph_encode_cache_lookups_total",
+             "frame cache lookups by result (hit: the frame was not encoded again)", MetricType::Counter,
+             {{{{"result", "hit"}}, double(cache_.hits())}, {{{"result", "miss"}}, double(cache_.misses())}}),
+      Family("essgraph_plan_cache_plans", "plans held by the plan cache", MetricType::Gauge,
+             one(double(plans_.size()))),
+      Family("essgraph_plan_cache_lookups_total", "plan cache lookups by result (hit: the request was not searched)",
+             MetricType::Counter,
+             {{{{"result", "hit"}}, double(plans_.hits())}, {{{"result", "miss"}}, double(plans_.misses())}}),
+      Family("essgraph_resident_memory_bytes", "resident set size of the server process", MetricType::Gauge,
+             one(double(ResidentMemoryBytes()))),
+  };
 }
 
 }  // namespace essgraph::server

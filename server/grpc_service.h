@@ -6,8 +6,12 @@
 #include <atomic>
 #include <chrono>
 #include <memory>
+#include <optional>
+#include <string_view>
 
+#include "auth.h"
 #include "essgraph/v1/essgraph.grpc.pb.h"
+#include "metrics.h"
 #include "plan_pool.h"
 #include "registry.h"
 #include "synth_session.h"
@@ -30,6 +34,9 @@ struct ServiceOptions {
   /// p50 33 ms, p99 38 ms for 64 streams at 30 fps (BENCHMARKS.md "Live streams").
   std::uint32_t drive_lead_frames = 0;
   std::uint32_t steer_margin_frames = 0;
+  /// --auth-tokens: every essgraph.v1 call needs a token that allows its dataset (health and
+  /// reflection stay open: probes and tools need no secret). Null: no authentication.
+  std::shared_ptr<const TokenTable> tokens;
 };
 
 /// Request header naming a call's dataset, for proxies that route by dataset (docs/deploy.md).
@@ -66,8 +73,16 @@ class EssGraphService final : public RawEssGraphService {
   void Drain() { draining_ = true; }
   std::uint32_t open_streams() const { return open_streams_; }
   unsigned plan_threads() const { return plans_pool_.threads(); }
+  ServiceMetrics& metrics() { return metrics_; }
+  /// Gauges and counters of what the service holds now (streams, plan pool, caches), for a scrape.
+  std::vector<prometheus::MetricFamily> CollectState() const;
 
  private:
+  /// The call's grant when tokens are required (else nullptr): UNAUTHENTICATED without a known token,
+  /// PERMISSION_DENIED when `dataset` is given and the token may not use it.
+  StatusOr<const TokenGrant*> Authorize(const grpc::CallbackServerContext* ctx,
+                                        std::optional<std::string_view> dataset) const;
+
   template <typename Base>
   friend class StreamReactor;
   DatasetRegistry& registry_;
@@ -78,6 +93,7 @@ class EssGraphService final : public RawEssGraphService {
   std::atomic<std::uint64_t> streams_total_{0}, frames_total_{0}, bytes_total_{0}, dataset_header_streams_{0};
   std::atomic<bool> accepting_{true}, draining_{false};
   std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
+  ServiceMetrics metrics_;
   Ticker ticker_;        // paces Drive streams
   PlanPool plans_pool_;  // last: its destructor joins the workers before anything they use goes
 };

@@ -19,6 +19,18 @@ int main(int argc, char** argv) {
   std::string reflection = "on";
   app.add_option("--reflection", reflection, "serve gRPC server reflection, v1 and v1alpha (on|off, default on)")
       ->check(CLI::IsMember({"on", "off"}));
+  app.add_option("--tls-cert", opt.tls_cert_file, "TLS: the server's certificate chain (PEM); with --tls-key")
+      ->check(CLI::ExistingFile);
+  app.add_option("--tls-key", opt.tls_key_file, "TLS: the certificate's private key (PEM)")->check(CLI::ExistingFile);
+  app.add_option("--tls-client-ca", opt.tls_client_ca_file,
+                 "mutual TLS: clients must present a certificate signed by this CA (PEM)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--auth-tokens", opt.auth_tokens_file,
+                 "bearer tokens, each with the datasets it may use: {\"tokens\": [{\"name\", \"token\", "
+                 "\"datasets\": [...]}]} (docs/security.md)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--metrics-listen", opt.metrics_listen,
+                 "serve Prometheus metrics at http://HOST:PORT/metrics (docs/deploy.md \"Metrics\"; default: none)");
   app.add_option("--cache-dir", opt.cache_dir, "where graph files are cached (default ./essgraph-cache)");
   app.add_option("--datasets", opt.datasets_file, "datasets config: {\"datasets\": [{\"name\": ..., \"spec\": ...}]}");
   app.add_option("--max-streams", opt.service.max_streams, "concurrent Synthesize streams (default 64)")

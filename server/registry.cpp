@@ -5,6 +5,7 @@
 #include <chrono>
 #include <nlohmann/json.hpp>
 
+#include "essgraph/base/json_error.h"
 #include "essgraph/data/dataset_file.h"
 #include "essgraph/data/dataset_loader.h"
 #include "essgraph/graph/graph_load.h"
@@ -43,8 +44,11 @@ Status DatasetRegistry::Add(const std::string& name, const std::string& spec) {
 
 Status DatasetRegistry::AddFromConfig(const fs::path& config) {
   ESSGRAPH_ASSIGN_OR_RETURN(const std::string text, ReadFileText(config));
-  const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
-  if (j.is_discarded() || !j.is_object() || !j.contains("datasets") || !j["datasets"].is_array())
+  std::string syntax;
+  const std::optional<nlohmann::json> parsed = ParseJsonText(text, &syntax);
+  if (!parsed) return InvalidArgumentError(config.string() + ": " + syntax);
+  const nlohmann::json& j = *parsed;
+  if (!j.is_object() || !j.contains("datasets") || !j["datasets"].is_array())
     return InvalidArgumentError(config.string() + ": expected {\"datasets\": [{\"name\": ..., \"spec\": ...}]}");
   for (const auto& d : j["datasets"]) {
     if (!d.is_object() || !d.contains("name") || !d["name"].is_string() || !d.contains("spec") ||

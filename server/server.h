@@ -3,6 +3,10 @@
 
 #include <grpcpp/grpcpp.h>
 
+namespace prometheus {
+class Exposer;
+}
+
 #include <memory>
 #include <string>
 
@@ -16,6 +20,13 @@ struct ServerOptions {
   /// the manifests pass 0.0.0.0:50051).
   std::string listen = "127.0.0.1:50051";
   bool reflection = true;  ///< serve grpc.reflection v1 and v1alpha (--reflection on|off)
+  /// TLS (PEM files): a certificate chain and its key; with a client CA, mutual TLS (every client
+  /// presents a certificate that CA signed). All empty: plaintext.
+  std::string tls_cert_file, tls_key_file, tls_client_ca_file;
+  /// Bearer tokens and the datasets each may use (TokenTable, auth.h). Empty: no authentication.
+  std::string auth_tokens_file;
+  /// Prometheus metrics over HTTP at http://HOST:PORT/metrics (PORT 0: any free port). Empty: none.
+  std::string metrics_listen;
   std::string cache_dir = "essgraph-cache";
   std::string datasets_file;  ///< optional config; "builtin" is always served
   ServiceOptions service;
@@ -40,6 +51,7 @@ class EssGraphServer {
   static StatusOr<std::unique_ptr<EssGraphServer>> Start(const ServerOptions& opt);
   ~EssGraphServer();
   int port() const { return port_; }
+  int metrics_port() const { return metrics_port_; }  ///< 0 without --metrics-listen
   DatasetRegistry& registry() { return *registry_; }
   EssGraphService& service() { return *service_; }
   /// Health NOT_SERVING, in-flight streams get `grace` to finish, then the server stops.
@@ -52,7 +64,9 @@ class EssGraphServer {
   std::unique_ptr<DatasetRegistry> registry_;
   std::unique_ptr<EssGraphService> service_;
   std::unique_ptr<grpc::Server> server_;
-  int port_ = 0;
+  std::shared_ptr<StateCollector> state_metrics_;
+  std::unique_ptr<prometheus::Exposer> metrics_;  // after what its scrapes read: it stops first
+  int port_ = 0, metrics_port_ = 0;
   bool serving_ = false, stopped_ = false;
 };
 

@@ -62,10 +62,18 @@ std::size_t EncodedFrameCache::bytes() const {
 std::shared_ptr<const Plan> PlanCache::Get(const std::string& key) {
   std::lock_guard<std::mutex> lock(mutex_);
   auto it = index_.find(key);
-  if (it == index_.end()) return nullptr;
+  if (it == index_.end()) {
+    ++misses_;
+    return nullptr;
+  }
   lru_.splice(lru_.begin(), lru_, it->second);
   ++hits_;
   return it->second->second;
+}
+
+std::size_t PlanCache::size() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return lru_.size();
 }
 
 void PlanCache::Put(const std::string& key, std::shared_ptr<const Plan> plan) {

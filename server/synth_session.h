@@ -83,13 +83,15 @@ class PlanCache {
   std::shared_ptr<const Plan> Get(const std::string& key);
   void Put(const std::string& key, std::shared_ptr<const Plan> plan);
   std::uint64_t hits() const { return hits_; }
+  std::uint64_t misses() const { return misses_; }
+  std::size_t size() const;  ///< plans held
 
  private:
   std::size_t capacity_;
-  std::mutex mutex_;
+  mutable std::mutex mutex_;
   std::list<std::pair<std::string, std::shared_ptr<const Plan>>> lru_;
   std::unordered_map<std::string, decltype(lru_)::iterator> index_;
-  std::atomic<std::uint64_t> hits_{0};
+  std::atomic<std::uint64_t> hits_{0}, misses_{0};
 };
 
 /// Largest quantisation a request may ask for (see SynthSession::Create).

@@ -101,19 +101,28 @@ add_executable(essgraph_e2e_tests
   e2e/cache_test.cpp
   e2e/drive_client_test.cpp
   e2e/live_stream_test.cpp
+  e2e/metrics_test.cpp
   e2e/process_test.cpp
   e2e/reflection_test.cpp
+  e2e/security_test.cpp
   e2e/shutdown_test.cpp
   e2e/slow_reader_test.cpp
   e2e/wire_golden_test.cpp)
-target_link_libraries(essgraph_e2e_tests PRIVATE essgraph::server essgraph::codec essgraph_client_health GTest::gmock GTest::gtest
+target_link_libraries(essgraph_e2e_tests PRIVATE essgraph::server essgraph::codec essgraph_client_health essgraph_client_common GTest::gmock GTest::gtest
                       GTest::gtest_main nlohmann_json::nlohmann_json)
 target_include_directories(essgraph_e2e_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/common)
 target_compile_definitions(essgraph_e2e_tests PRIVATE ${ESSGRAPH_PROCESS_TEST_DEFINITIONS}
   ESSGRAPH_E2E_CACHE_DIR="${ESSGRAPH_TEST_DATA_DIR}/server-cache"
   ESSGRAPH_E2E_WORK_DIR="${ESSGRAPH_TEST_DATA_DIR}/e2e-process"
-  ESSGRAPH_E2E_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/e2e/golden")
-add_dependencies(essgraph_e2e_tests essgraph-server essgraph-client essgraph)
+  ESSGRAPH_E2E_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/e2e/golden"
+  ESSGRAPH_TEST_CERT_DIR="${CMAKE_CURRENT_BINARY_DIR}/certs")
+# Throwaway certificates for the TLS tests (a CA, a server certificate for localhost, client certificates).
+add_custom_command(OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/certs/server.pem
+                   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/e2e/make_test_certs.sh ${CMAKE_CURRENT_BINARY_DIR}/certs
+                   DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/e2e/make_test_certs.sh
+                   COMMENT "test certificates (openssl)")
+add_custom_target(essgraph_test_certs DEPENDS ${CMAKE_CURRENT_BINARY_DIR}/certs/server.pem)
+add_dependencies(essgraph_e2e_tests essgraph-server essgraph-client essgraph essgraph_test_certs)
 gtest_discover_tests(essgraph_e2e_tests
   DISCOVERY_MODE PRE_TEST
   PROPERTIES

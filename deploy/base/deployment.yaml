@@ -28,6 +28,11 @@ spec:
       labels:
         app.kubernetes.io/name: essgraph
         app.kubernetes.io/component: server
+      # Prometheus' kubernetes_sd pod role with the usual relabelling scrapes these (docs/deploy.md "Metrics").
+      annotations:
+        prometheus.io/scrape: "true"
+        prometheus.io/port: "9464"
+        prometheus.io/path: /metrics
     spec:
       serviceAccountName: essgraph
       automountServiceAccountToken: false
@@ -117,9 +122,15 @@ spec:
             - "300"
             - --max-connection-age-grace
             - "30"
+            # Prometheus metrics over HTTP (plaintext; the NetworkPolicy admits only the monitoring namespace).
+            - --metrics-listen
+            - 0.0.0.0:9464
           ports:
             - name: grpc
               containerPort: 50051
+              protocol: TCP
+            - name: metrics
+              containerPort: 9464
               protocol: TCP
           # Native gRPC probes on grpc.health.v1 (service ""). The server answers NOT_SERVING until
           # every graph is ready and again from SIGTERM on.

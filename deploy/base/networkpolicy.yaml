@@ -1,6 +1,7 @@
 # Who may call essgraph. Namespaces that should call it carry the label essgraph.io/client=true
 #   kubectl label namespace game-backend essgraph.io/client=true
-# Only the gRPC ports are admitted; everything else of essgraph (the precompute Job's pods) admits
+# Only the gRPC ports (and the servers' metrics port, for namespaces labelled essgraph.io/monitoring=true)
+# are admitted; everything else of essgraph (the precompute Job's pods) admits
 # nothing. Probes come from the kubelet on the node, which network policies do not filter on the
 # common CNIs (Calico, Cilium); egress is left open (the pods make no outbound calls but DNS).
 apiVersion: networking.k8s.io/v1
@@ -30,6 +31,14 @@ spec:
       ports:
         - protocol: TCP
           port: 50051
+    # Prometheus, from namespaces labelled essgraph.io/monitoring=true, scrapes the metrics port only.
+    - from:
+        - namespaceSelector:
+            matchLabels:
+              essgraph.io/monitoring: "true"
+      ports:
+        - protocol: TCP
+          port: 9464
 ---
 apiVersion: networking.k8s.io/v1
 kind: NetworkPolicy

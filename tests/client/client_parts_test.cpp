@@ -71,6 +71,8 @@ TEST(DriveScriptTest, AnEmptyListIsAScriptWithoutCommands) { EXPECT_EQ(Refusal(R
 
 TEST(DriveScriptTest, MalformedScriptsAreRefusedNamingTheCommandAndField) {
   EXPECT_NE(Refusal("{").find("not valid JSON"), std::string::npos);
+  EXPECT_NE(Refusal("{\n  \"commands\": [}").find("script: not valid JSON at line 2, column 16"), std::string::npos)
+      << Refusal("{\n  \"commands\": [}");
   EXPECT_NE(Refusal(R"([])").find("commands"), std::string::npos);
   EXPECT_NE(Refusal(R"({"commands": [], "extra": 1})").find("unknown key 'extra'"), std::string::npos);
   EXPECT_NE(Refusal(R"({"commands": [{"behaviour": "run"}]})").find("commands[0].at_s"), std::string::npos);

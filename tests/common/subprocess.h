@@ -137,10 +137,13 @@ class ServerProcess {
   const fs::path& log() const { return log_; }
   std::string LogText() const { return ReadText(log_); }
 
-  /// `essgraph-client --server ADDRESS ARGS` (stderr appended to the server's log's sibling).
+  /// `essgraph-client --server ADDRESS FLAGS ARGS` (stderr appended to the server's log's sibling), where
+  /// FLAGS are what every client of this server needs (set_client_flags: TLS, say).
   Run Client(const std::string& args) const {
-    return Shell(bin_.client + " --server " + address() + " " + args, log_.string() + ".client-stderr");
+    return Shell(bin_.client + " --server " + address() + " " + client_flags_ + " " + args,
+                 log_.string() + ".client-stderr");
   }
+  void set_client_flags(std::string flags) { client_flags_ = std::move(flags); }
 
   /// SIGTERM and reap; the exit code (-1: killed or not running).
   int Stop() {
@@ -185,6 +188,7 @@ class ServerProcess {
   pid_t pid_ = -1;
   int port_ = 0;
   fs::path log_;
+  std::string client_flags_;
 };
 
 }  // namespace essgraph::proc

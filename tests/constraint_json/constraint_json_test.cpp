@@ -72,7 +72,8 @@ TEST(ConstraintJson, RefusesBadPathsWithTheseWords) {
   too_many += "]}";
   const std::string two = R"("points": [[0,0,0],[0,0,2]])";
   for (const Case& c : std::vector<Case>{
-           {"{", "path: not valid JSON at byte 2"},
+           {"{", "path: not valid JSON at line 1, column 1 (byte 1)"},
+           {"{\n\"points\": x}", "path: not valid JSON at line 2, column 11 (byte 13)"},
            {"[1, 2]", "path: expected a JSON object"},
            {R"({"points": 3})", "path: 'points' must be an array"},
            {R"({"behaviours": []})", "path: 'points' must be an array"},
@@ -116,7 +117,7 @@ TEST(ConstraintJson, RefusesBadPosesWithTheseWords) {
   too_many += "]}";
   const std::string expected = R"(poses: expected {"poses": [...], "tolerance_s": ...})";
   for (const Case& c : std::vector<Case>{
-           {"{", "poses: not valid JSON at byte 2"},
+           {"{", "poses: not valid JSON at line 1, column 1 (byte 1)"},
            {"[]", expected},
            {R"({"tolerance_s": 1})", expected},
            {R"({"poses": {}})", expected},

@@ -384,7 +384,15 @@ def check_kustomizations(repo: Path, c: Checker) -> dict[Path, dict]:
                 c.ok(bool(docs_r), f"{rel}: resource {r} parses and holds at least one object")
         for p in k.get("patches") or []:
             if "path" in p:
-                if c.ok((d / p["path"]).exists(), f"{rel}: patch {p['path']} exists"):
+                if not c.ok((d / p["path"]).exists(), f"{rel}: patch {p['path']} exists"):
+                    continue
+                if "target" in p and isinstance(yaml.safe_load((d / p["path"]).read_text()), list):
+                    # A JSON 6902 patch: a list of operations on the target.
+                    ops = yaml.safe_load((d / p["path"]).read_text())
+                    c.ok(all(isinstance(o, dict) and o.get("op") in {"add", "remove", "replace", "move", "copy", "test"}
+                             and str(o.get("path", "")).startswith("/") for o in ops),
+                         f"{rel}: patch {p['path']} is a list of JSON 6902 operations")
+                else:
                     c.ok(load_yaml_docs(d / p["path"], c) is not None, f"{rel}: patch {p['path']} parses")
         for f in generator_files(k):
             c.ok((d / f).exists(), f"{rel}: generator file {f} exists")
@@ -401,6 +409,9 @@ def manifest_files(repo: Path, kusts: dict[Path, dict]) -> list[Path]:
         skip.add((d / "kustomization.yaml").resolve())
         for f in generator_files(k):
             skip.add((d / f).resolve())
+        for p in k.get("patches") or []:  # JSON 6902 patches are operations, not manifests
+            if "path" in p and "target" in p and isinstance(yaml.safe_load((d / p["path"]).read_text()), list):
+                skip.add((d / p["path"]).resolve())
     files = sorted(list((repo / "deploy").rglob("*.yaml")) + list((repo / "deploy").rglob("*.yml")))
     return [f for f in files if f.resolve() not in skip]
 

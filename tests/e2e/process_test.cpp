@@ -340,5 +340,47 @@ TEST(AcrossProcesses, ServerRefusesBadNumericFlagsWithAMessage) {
   EXPECT_EQ(said.find("terminate"), std::string::npos) << said;
 }
 
+TEST(AcrossProcesses, TlsAndTokensFromTheCommandLineAndTheEnvironment) {
+  const fs::path dir = FreshDir("tls-tokens");
+  const fs::path certs = ESSGRAPH_TEST_CERT_DIR;
+  const fs::path tokens = dir / "tokens.json";
+  std::ofstream(tokens)
+      << R"({"tokens": [{"name": "ci", "token": "ci-token-0123456789abcdef", "datasets": ["builtin"]}]})";
+  server::inproc::SeedBuiltinCache(dir / "cache");
+  proc::ServerProcess server(kBin, dir / "cache", dir / "server.log",
+                             {"--tls-cert", (certs / "server.pem").string(), "--tls-key",
+                              (certs / "server.key").string(), "--auth-tokens", tokens.string()});
+  server.set_client_flags("--tls-ca " + Quote(certs / "ca.pem"));
+  ASSERT_TRUE(server.WaitReady()) << "see " << server.log();  // health over TLS, without a token
+  const fs::path path = kExamples / "walk_then_run.json";
+  const std::string synth = "synth --dataset builtin --path " + Quote(path) + " --out ";
+  const fs::path errors = server.log().string() + ".client-stderr";
+
+  const proc::Run by_env =
+      proc::Shell("ESSGRAPH_TOKEN=ci-token-0123456789abcdef " + kBin.client + " --server " + server.address() +
+                      " --tls-ca " + Quote(certs / "ca.pem") + " " + synth + Quote(dir / "by-env"),
+                  errors);
+  ASSERT_EQ(by_env.exit_code, 0) << proc::ReadText(errors);
+  EXPECT_GT(CountFiles(dir / "by-env", ".obj"), 100u);
+  EXPECT_EQ(server.Client("--token ci-token-0123456789abcdef " + synth + Quote(dir / "by-flag")).exit_code, 0)
+      << proc::ReadText(errors);
+
+  std::ofstream(errors, std::ios::trunc).close();
+  EXPECT_EQ(server.Client(synth + Quote(dir / "none")).exit_code, 1);
+  EXPECT_NE(proc::ReadText(errors).find("error: UNAUTHENTICATED"), std::string::npos) << proc::ReadText(errors);
+  std::ofstream(errors, std::ios::trunc).close();
+  EXPECT_EQ(server.Client("--token ci-token-0123456789abcdef stats").exit_code, 0) << proc::ReadText(errors);
+  EXPECT_EQ(
+      proc::Shell(kBin.client + " --server " + server.address() + " --token ci-token-0123456789abcdef stats", errors)
+          .exit_code,
+      1);  // plaintext to a TLS server
+  EXPECT_NE(proc::ReadText(errors).find("error: UNAVAILABLE"), std::string::npos) << proc::ReadText(errors);
+  const std::string log = server.LogText();
+  EXPECT_NE(log.find("TLS, 1 tokens"), std::string::npos) << log;
+  EXPECT_NE(log.find("client=ci status=OK"), std::string::npos) << log;
+  EXPECT_EQ(log.find("ci-token-0123456789abcdef"), std::string::npos) << "a token in the server's log";
+  EXPECT_EQ(server.Stop(), 0);
+}
+
 }  // namespace
 }  // namespace essgraph

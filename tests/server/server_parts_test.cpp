@@ -1,15 +1,19 @@
 // The server's plain parts on their own, without a network: the encoded-frame cache, the plan cache,
 // the plan pool and the mapping of essgraph::Status onto grpc::Status.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <chrono>
+#include <filesystem>
+#include <fstream>
 #include <memory>
 #include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "auth.h"
 #include "grpc_service.h"
 #include "plan_pool.h"
 #include "synth_session.h"
@@ -216,6 +220,86 @@ TEST(StatusMapping, EveryCodeKeepsItsNumberNameAndMessage) {
     const grpc::Status g = ToGrpc(Status(core, std::string("why: ") + StatusCodeName(core)));
     EXPECT_EQ(g.error_code(), wire) << StatusCodeName(core);
     EXPECT_EQ(g.error_message(), std::string("why: ") + StatusCodeName(core));
+  }
+}
+
+TEST(DatasetRegistry, AConfigThatIsNotJsonSaysWhere) {
+  const auto file =
+      std::filesystem::temp_directory_path() / ("essgraph-datasets-" + std::to_string(::getpid()) + ".json");
+  std::ofstream(file) << "{\"datasets\": [\n  {\"name\": \"a\" \"spec\": \"b\"}]}";
+  DatasetRegistry registry(std::filesystem::temp_directory_path());
+  const Status st = registry.AddFromConfig(file);
+  std::filesystem::remove(file);
+  EXPECT_EQ(st.code(), StatusCode::kInvalidArgument);
+  // nlohmann stops after the token it did not expect ("spec", which ends in column 21).
+  EXPECT_NE(st.message().find("not valid JSON at line 2, column 21"), std::string::npos) << st.ToString();
+}
+
+// --- tokens (--auth-tokens) -------------------------------------------------------------------------------
+
+using Metadata = std::multimap<grpc::string_ref, grpc::string_ref>;
+
+std::shared_ptr<const TokenTable> Tokens() {
+  auto t = TokenTable::Parse(R"({"tokens": [
+      {"name": "game", "token": "0123456789abcdef", "datasets": ["builtin"]},
+      {"name": "ops", "token": "fedcba9876543210", "datasets": ["*"]}]})",
+                             "tokens.json");
+  EXPECT_TRUE(t.ok()) << t.status().ToString();
+  return t.ok() ? *t : nullptr;
+}
+
+TEST(TokenTable, AuthenticatesBearerTokensAndChecksGrants) {
+  const auto t = Tokens();
+  ASSERT_TRUE(t);
+  EXPECT_EQ(t->size(), 2u);
+  const std::string game = "Bearer 0123456789abcdef", ops = "Bearer fedcba9876543210";
+  Metadata md{{"authorization", game}};
+  auto g = t->Authorize(md, "builtin");
+  ASSERT_TRUE(g.ok()) << g.status().ToString();
+  EXPECT_EQ((*g)->name, "game");
+  EXPECT_EQ(t->Authorize(md, "other").status().code(), StatusCode::kPermissionDenied);
+  Metadata md_ops{{"authorization", ops}};
+  EXPECT_TRUE(t->Authorize(md_ops, "anything").ok());
+  EXPECT_EQ((*t->Authenticate(md_ops))->name, "ops");
+}
+
+TEST(TokenTable, RefusesMissingMalformedAndUnknownTokens) {
+  const auto t = Tokens();
+  ASSERT_TRUE(t);
+  const std::string cases[] = {"0123456789abcdef",        "Bearer ",
+                               "Bearer 0123456789abcde",  "Bearer 0123456789abcdefg",
+                               "bearer 0123456789abcdef", "Basic 0123456789abcdef"};
+  for (const std::string& v : cases) {
+    Metadata md{{"authorization", v}};
+    EXPECT_EQ(t->Authenticate(md).status().code(), StatusCode::kUnauthenticated) << v;
+  }
+  EXPECT_EQ(t->Authenticate(Metadata{}).status().code(), StatusCode::kUnauthenticated);
+}
+
+TEST(TokenTable, RefusesBadFilesWithTheseWords) {
+  const std::pair<const char*, const char*> cases[] = {
+      {"{\n  \"tokens\": [,]}", "tokens.json: not valid JSON at line 2, column 14"},
+      {R"({"token": []})", "no 'tokens' list"},
+      {R"({"tokens": [], "x": 1})", "unknown key 'x'"},
+      {R"({"tokens": []})", "the 'tokens' list is empty"},
+      {R"({"tokens": [{"name": "a", "token": "short", "datasets": ["*"]}]})", "at least 16 characters"},
+      {R"({"tokens": [{"name": "a", "token": "0123456789 abcdef", "datasets": ["*"]}]})", "without spaces"},
+      {R"({"tokens": [{"name": "a", "token": "0123456789abcdef", "datasets": []}]})", "non-empty 'datasets'"},
+      {R"({"tokens": [{"name": "a", "token": "0123456789abcdef", "dataset": ["*"]}]})", "unknown key 'dataset'"},
+      {R"({"tokens": [{"token": "0123456789abcdef", "datasets": ["*"]}]})", "non-empty string 'name'"},
+      {R"({"tokens": [{"name": "a", "token": "0123456789abcdef", "datasets": ["*"]},
+                      {"name": "a", "token": "0123456789abcdeg", "datasets": ["*"]}]})",
+       "name 'a' is used twice"},
+      {R"({"tokens": [{"name": "a", "token": "0123456789abcdef", "datasets": ["*"]},
+                      {"name": "b", "token": "0123456789abcdef", "datasets": ["*"]}]})",
+       "repeats the token of 'a'"},
+  };
+  for (const auto& [text, words] : cases) {
+    auto t = TokenTable::Parse(text, "tokens.json");
+    ASSERT_FALSE(t.ok()) << text;
+    EXPECT_EQ(t.status().code(), StatusCode::kInvalidArgument);
+    EXPECT_NE(t.status().message().find(words), std::string::npos) << t.status().message();
+    EXPECT_EQ(t.status().message().find("0123456789abcdef"), std::string::npos) << "a token in a message";
   }
 }
 

@@ -240,9 +240,9 @@ TEST(HostileManifest, JsonSyntaxErrorsSayWhere) {
   const fs::path p = Write(testing::ScratchDir() / "broken.json", "{\n  \"clips\": [\n    {\"frames\": \"a\",}\n]}\n");
   EXPECT_THAT(LoadDataset(p.string()), StatusIs(StatusCode::kInvalidArgument, HasSubstr("not valid JSON at line 3")));
   EXPECT_THAT(constraint_json::ParsePath("{\"points\": [[0, 0, 0], }"),
-              StatusIs(StatusCode::kInvalidArgument, HasSubstr("path: not valid JSON at byte")));
+              StatusIs(StatusCode::kInvalidArgument, HasSubstr("path: not valid JSON at line")));
   EXPECT_THAT(constraint_json::ParsePoses("[1, 2"),
-              StatusIs(StatusCode::kInvalidArgument, HasSubstr("poses: not valid JSON at byte")));
+              StatusIs(StatusCode::kInvalidArgument, HasSubstr("poses: not valid JSON at line")));
 }
 
 TEST(HostileEsd, ChunkLengthEditedIsDataLossNotAnAbort) {

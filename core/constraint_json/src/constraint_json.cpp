@@ -4,23 +4,18 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 
+#include "essgraph/base/json_error.h"
+
 namespace essgraph::constraint_json {
 namespace {
 
 using nlohmann::json;
 
-/// The text as JSON, or nothing with *error = "<what>: not valid JSON at byte N" (where nlohmann's
-/// parser stopped; core's file readers say the same through core/src/util/json_read.h, which this target
-/// cannot include: it is built without core).
+/// The text as JSON, or nothing with *error = "<what>: not valid JSON at line L, column C (byte B)".
 std::optional<json> Parse(const std::string& text, const char* what, std::string* error) {
-  try {
-    return json::parse(text);
-  } catch (const json::parse_error& e) {
-    *error = std::string(what) + ": not valid JSON at byte " + std::to_string(e.byte);
-  } catch (const json::exception&) {
-    *error = std::string(what) + ": not valid JSON (a number out of range)";
-  }
-  return std::nullopt;
+  std::optional<json> j = ParseJsonText(text, error);
+  if (!j) *error = std::string(what) + ": " + *error;
+  return j;
 }
 
 /// A number at `where`, or the message that refuses it (empty when accepted).

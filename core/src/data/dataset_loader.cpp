@@ -67,7 +67,7 @@ StatusOr<Dataset> LoadManifest(const fs::path& manifest, const LoadOptions& opt)
   ESSGRAPH_ASSIGN_OR_RETURN(std::string text, ReadFileText(manifest));
   const std::string where = manifest.string();
   std::string syntax_error;
-  std::optional<json> parsed = json_read::ParseJson(text, &syntax_error);
+  std::optional<json> parsed = ParseJsonText(text, &syntax_error);
   if (!parsed) return InvalidArgumentError(where + ": " + syntax_error);
   json& j = *parsed;
   if (!j.is_object()) return InvalidArgumentError(where + ": expected a JSON object");

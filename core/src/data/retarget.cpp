@@ -115,7 +115,7 @@ StatusOr<ObjMesh> ReadObj(const std::filesystem::path& path) {
 StatusOr<json> ReadJson(const std::filesystem::path& path) {
   ESSGRAPH_ASSIGN_OR_RETURN(const std::string text, ReadWholeFile(path, "JSON file"));
   std::string syntax_error;
-  std::optional<json> j = json_read::ParseJson(text, &syntax_error);
+  std::optional<json> j = ParseJsonText(text, &syntax_error);
   if (!j) return InvalidArgumentError(path.string() + ": " + syntax_error);
   return std::move(*j);
 }

@@ -1,5 +1,5 @@
 // Internal: JSON read from files (the META chunks of .esd/.esg, dataset manifests, template rigs).
-// ParseJson says where a text stops being JSON. JsonNumber reads numbers into C++ arithmetic types
+// (essgraph/base/json_error.h says where a text stops being JSON.) JsonNumber reads numbers into C++ arithmetic types
 // with a range check. nlohmann's own conversion is a static_cast: a value such as
 // 1e39 or -1 read into an integer is undefined behaviour or wraps. JsonNumber throws
 // std::out_of_range / std::invalid_argument instead, which the readers turn into a Status.
@@ -17,31 +17,10 @@
 #include <utility>
 #include <vector>
 
+#include "essgraph/base/json_error.h"
 #include "util/text_guard.h"
 
 namespace essgraph::json_read {
-
-/// "not valid JSON at line L, column C (byte B)": where nlohmann's parser stopped.
-inline std::string JsonErrorPosition(std::string_view text, std::size_t byte) {
-  byte = std::min(byte, text.size());
-  const std::size_t line = 1 + static_cast<std::size_t>(std::count(text.begin(), text.begin() + byte, '\n'));
-  const std::size_t line_start = text.rfind('\n', byte == 0 ? 0 : byte - 1);
-  const std::size_t column = line_start == std::string_view::npos || byte == 0 ? byte : byte - line_start - 1;
-  return "not valid JSON at line " + std::to_string(line) + ", column " + std::to_string(column) + " (byte " +
-         std::to_string(byte) + ")";
-}
-
-/// The text as JSON; on a syntax error, nothing, and *error says where (JsonErrorPosition).
-inline std::optional<nlohmann::json> ParseJson(std::string_view text, std::string* error) {
-  try {
-    return nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
-    *error = JsonErrorPosition(text, e.byte);
-  } catch (const nlohmann::json::exception& e) {  // a number out of range (1e400)
-    *error = "not valid JSON: " + text_guard::Printable(e.what(), 120);
-  }
-  return std::nullopt;
-}
 
 /// The value as T: an integer type takes only JSON integers within its range; a floating-point type
 /// takes any JSON number.

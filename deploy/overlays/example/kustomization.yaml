@@ -18,6 +18,13 @@ configMapGenerator:
     files:
       - datasets.json
 
+secretGenerator:
+  # Bearer tokens of the servers (--auth-tokens; docs/security.md). The example's token is public: replace
+  # tokens.json (or create the Secret yourself and drop this generator) before the cluster is reachable.
+  - name: essgraph-tokens
+    files:
+      - tokens.json
+
 images:
   # Where your build of docker/Dockerfile lives (kind: `kind load docker-image essgraph:0.1.0`).
   - name: essgraph
@@ -29,3 +36,7 @@ patches:
   - path: patches/precompute.yaml
   - path: patches/server.yaml
   - path: patches/hpa.yaml
+  - path: patches/tokens.yaml
+    target:
+      kind: Deployment
+      name: essgraph-server
