@@ -17,6 +17,16 @@ admin:
   address:
     socket_address: { address: 127.0.0.1, port_value: 9901 }
 
+# The cap on client connections: gRPC 1.51 (the servers' library) has no per-server connection limit,
+# so the router holds it. Past 10,000 open downstream connections Envoy accepts and closes new ones at
+# once; existing connections and their streams go on.
+overload_manager:
+  resource_monitors:
+    - name: envoy.resource_monitors.global_downstream_max_connections
+      typed_config:
+        "@type": type.googleapis.com/envoy.extensions.resource_monitors.downstream_connections.v3.DownstreamConnectionsConfig
+        max_active_downstream_connections: 10000
+
 static_resources:
   listeners:
     - name: grpc
@@ -33,6 +43,10 @@ static_resources:
                 # A stream whose client reads nothing for 5 minutes is reset (the server holds one
                 # frame per stream at most, but the admission slot is worth freeing).
                 stream_idle_timeout: 300s
+                # A client connection without a stream for 60 s is closed (GOAWAY), as the servers'
+                # --max-connection-idle does: idle clients hold no sockets.
+                common_http_protocol_options:
+                  idle_timeout: 60s
                 http2_protocol_options:
                   max_concurrent_streams: 1024
                 access_log:
