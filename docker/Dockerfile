@@ -3,6 +3,7 @@
 # repository (.dockerignore keeps build trees, outputs and .git out of it):
 #
 #   docker build -f docker/Dockerfile -t essgraph:0.1.0 .
+#   scripts/image.sh        # the same with podman, where there is no Docker engine (docs/deploy.md)
 #
 # It holds essgraph-server (the entrypoint), essgraph-client (used by the health check), essgraph-load
 # (the load generator) and the offline `essgraph` tool (used by the graph precomputation Job), plus jq
@@ -86,5 +87,5 @@ HEALTHCHECK --interval=10s --timeout=5s --start-period=300s --retries=3 \
 # The server handles SIGTERM itself (health NOT_SERVING, in-flight streams get --shutdown-grace, then
 # exit) and starts no children, so it runs as PID 1 without an init.
 ENTRYPOINT ["essgraph-server"]
-CMD ["--listen", "0.0.0.0:50051", "--cache-dir", "/var/lib/essgraph/cache", \
+CMD ["--listen", "0.0.0.0:50051", "--metrics-listen", "0.0.0.0:9464", "--cache-dir", "/var/lib/essgraph/cache", \
      "--datasets", "/etc/essgraph/datasets.json", "--shutdown-grace", "25"]

@@ -22,6 +22,8 @@ services:
     command:
       - --listen
       - 0.0.0.0:50051
+      - --metrics-listen
+      - 0.0.0.0:9464
       - --cache-dir
       - /var/lib/essgraph/cache
       - --datasets
@@ -34,6 +36,7 @@ services:
       - "25"
     ports:
       - "50051:50051"
+      - "9464:9464"     # Prometheus metrics, /metrics
     volumes:
       - store:/var/lib/essgraph
     # The server's grace (25 s) plus its 1 s forced stop and exit, with margin.
