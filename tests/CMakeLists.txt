@@ -188,6 +188,15 @@ add_test(NAME load_full_scale
                  ${PROJECT_SOURCE_DIR}/scripts/load_test.sh)
 set_tests_properties(load_full_scale PROPERTIES LABELS "long;load" TIMEOUT 3600 RUN_SERIAL TRUE)
 
+# The image run as a container with podman (long: builds localhost/essgraph:0.1.0 through scripts/image.sh
+# when it is missing, tens of minutes; then a few minutes): HEALTHCHECK healthy, a clip through the
+# published port, the metrics endpoint, SIGTERM draining two streams. Skipped (77) without podman.
+add_test(NAME container_run
+         COMMAND ${ESSGRAPH_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/deploy/container_test.py --repo ${CMAKE_SOURCE_DIR}
+                 --build-dir ${CMAKE_BINARY_DIR} --client $<TARGET_FILE:essgraph-client>
+                 --load $<TARGET_FILE:essgraph-load>)
+set_tests_properties(container_run PROPERTIES LABELS "long;deploy" SKIP_RETURN_CODE 77 TIMEOUT 7200 RUN_SERIAL TRUE)
+
 # Every tracked C++ source matches .clang-format (scripts/format.sh rewrites them; --check only reads).
 add_test(NAME format_check COMMAND ${PROJECT_SOURCE_DIR}/scripts/format.sh --check)
 set_tests_properties(format_check PROPERTIES LABELS format)
