@@ -10,6 +10,7 @@
 #
 # Exit 77 when podman cannot be installed or cannot run a container here (the container test then
 # reports itself skipped); any other failure exits non-zero as usual.
+#
 # - The base images debian:bookworm and debian:bookworm-slim are made with mmdebstrap from the Debian
 #   mirror (bookworm, bookworm-updates, bookworm-security: what the official images carry), imported and
 #   tagged as docker.io/library/debian:TAG so that the Dockerfile's FROM lines resolve locally. The
