@@ -4,6 +4,7 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <span>
 
 #include "commands.h"
 #include "essgraph/base/progress.h"
@@ -16,6 +17,7 @@
 #include "essgraph/synth/resolve_constraints.h"
 #include "essgraph/synth/synthesis.h"
 #include "essgraph/util/file_util.h"
+#include "glb_writer.h"
 
 namespace essgraph::cli {
 namespace {
@@ -28,6 +30,7 @@ struct SynthArgs {
   std::string dataset;  ///< override the dataset of a graph file
   LoadOptions load;
   std::string path_file, poses_file, out, format = "obj";
+  std::string glb_compression = "draco";
   double budget_ms = 50;
   bool plant_feet = false;
   bool no_foot_align = false;
@@ -52,6 +55,65 @@ Status LoadInputs(const SynthArgs& a, Dataset& ds, BuiltGraph& g) {
   g = std::move(loaded.graph);
   return loaded.write_status;
 }
+
+/// Where the frames go: a file per frame (obj, ply: core's MeshWriter, no fsync each, one syncfs at the
+/// end) or the whole clip in DIR/clip.glb (glb_writer.h: the same writer as essgraph-client's).
+class FrameFiles {
+ public:
+  static StatusOr<FrameFiles> Create(const SynthArgs& a, const Topology& topo, double fps) {
+    FrameFiles f;
+    f.dir_ = a.out;
+    if (a.format == "glb") {
+      ESSGRAPH_ASSIGN_OR_RETURN(glb::Compression c, glb::ParseCompression(a.glb_compression));
+      glb::GlbOptions opt;
+      opt.compression = c;
+      const std::span<const std::uint32_t> tris(topo.triangles.empty() ? nullptr : topo.triangles.front().data(),
+                                                3 * topo.triangles.size());
+      ESSGRAPH_ASSIGN_OR_RETURN(glb::ClipWriter w, glb::ClipWriter::Create(topo.num_vertices, tris, fps, opt));
+      f.glb_.emplace(std::move(w));
+    } else {
+      ESSGRAPH_ASSIGN_OR_RETURN(MeshFormat fmt, ParseMeshFormat(a.format));
+      f.mesh_.emplace(topo, fmt);
+      f.ext_ = MeshFormatExtension(fmt);
+    }
+    return f;
+  }
+
+  Status Write(const StreamFrame& f) {
+    if (glb_) return glb_->AddFrame(std::span<const float>(f.positions.data(), std::size_t(f.positions.size())));
+    char name[32];
+    std::snprintf(name, sizeof name, "frame_%05u%s", f.index, ext_);
+    return mesh_->Write(fs::path(dir_) / name, FrameView(f.positions.data(), f.positions.rows(), 3), Sync::kNo);
+  }
+
+  /// Frame files: one syncfs makes them durable before the report; glb: clip.glb, written atomically.
+  Status Finish() {
+    if (!glb_) return SyncFileSystem(dir_);
+    if (glb_->frames() == 0) return Status::Ok();
+    ESSGRAPH_ASSIGN_OR_RETURN(std::string bytes, glb_->Finish());
+    return AtomicWriteFile(fs::path(dir_) / glb::kClipFileName, bytes);
+  }
+
+  /// The report's "glb" object (null for frame files or a clip without frames).
+  json Report() const {
+    if (!glb_ || glb_->figures().frames == 0) return nullptr;
+    return glb::FiguresJson(glb_->figures(), glb_->options(), glb::kClipFileName);
+  }
+
+  std::string Written(const std::string& format) const {
+    if (!glb_) return dir_ + "/frame_*." + format;
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "%s/%s (%.2f MB, %s)", dir_.c_str(), glb::kClipFileName, glb_->figures().bytes / 1e6,
+                  glb::CompressionName(glb_->options().compression));
+    return buf;
+  }
+
+ private:
+  std::string dir_;
+  std::optional<MeshWriter> mesh_;
+  const char* ext_ = "";
+  std::optional<glb::ClipWriter> glb_;
+};
 
 json SegmentsJson(const Plan& plan) {
   json segs = json::array();
@@ -80,7 +142,13 @@ void RegisterSynthCommands(CLI::App& app) {
   auto* poses_opt = cmd->add_option("--poses", a->poses_file, "pose/time constraint JSON (see README)");
   path_opt->excludes(poses_opt);
   cmd->add_option("--out", a->out, "output folder")->required();
-  cmd->add_option("--format", a->format, "obj or ply")->check(CLI::IsMember({"obj", "ply"}));
+  cmd->add_option("--format", a->format,
+                  "obj or ply (frame_*.obj / .ply, default obj) or glb (clip.glb: the whole clip in one glTF 2.0 "
+                  "file, docs/client_guide.md)")
+      ->check(CLI::IsMember({"obj", "ply", "glb"}));
+  cmd->add_option("--glb-compression", a->glb_compression,
+                  "with --format glb: draco (KHR_draco_mesh_compression, default) or none (plain float32 glTF)")
+      ->check(CLI::IsMember({"draco", "none"}));
   cmd->add_flag("--plant-feet", a->plant_feet,
                 "also pin the foot planted through each blend (no clear further gain, a factorisation per foot; see "
                 "docs/synthesis.md)");
@@ -121,7 +189,6 @@ void RegisterSynthCommands(CLI::App& app) {
     const Dataset& cds = ds;
     auto ctx = InterpolationContext::Create(cds.topology, cds.clips[0].frame(0));
     if (!ctx.ok()) return Fail(ctx.status());
-    auto fmt = ParseMeshFormat(a->format);
     StreamOptions sopt;
     sopt.plant_feet = a->plant_feet;
     auto stream = MotionStream::Create(ds, g, *idx, *ctx, *plan, sopt);
@@ -132,53 +199,50 @@ void RegisterSynthCommands(CLI::App& app) {
     Progress bar("frames");
     // Frames are written without an fsync each (3x faster); one syncfs makes them durable before the
     // report, which is written last (durably), so a report always describes frames that are on disk.
-    const MeshWriter writer(ds.topology, *fmt);
+    auto files = FrameFiles::Create(*a, ds.topology, idx->fps);
+    if (!files.ok()) return Fail(files.status());
     while (!stream->done()) {
       auto f = stream->Next();
       if (!f.ok()) return Fail(f.status());
-      char name[32];
-      std::snprintf(name, sizeof name, "frame_%05u%s", f->index, MeshFormatExtension(*fmt));
-      if (Status st =
-              writer.Write(fs::path(a->out) / name, FrameView(f->positions.data(), f->positions.rows(), 3), Sync::kNo);
-          !st.ok())
-        return Fail(st);
+      if (Status st = files->Write(*f); !st.ok()) return Fail(st);
       bar.update(f->index + 1, stream->size());
       all.push_back(std::move(f->positions));
       blended.push_back(f->blended);
     }
     bar.finish();
-    if (Status st = SyncFileSystem(a->out); !st.ok()) return Fail(st);
+    if (Status st = files->Finish(); !st.ok()) return Fail(st);
     const double synth_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     const Plan& p = *plan;
     std::uint32_t contact_frames = 0;
     const double sliding = FootSlidingCm(all, &contact_frames);
     std::uint32_t blend_contact_frames = 0;
     const double blend_sliding = FootSlidingCm(all, &blend_contact_frames, &blended);
-    const json report = {{"dataset", ds.name},
-                         {"constraint", a->path_file.empty() ? "poses" : "path"},
-                         {"frames", p.frames},
-                         {"fps", idx->fps},
-                         {"duration_s", p.frames / idx->fps},
-                         {"cost", p.cost},
-                         {"cost_absolute", p.cost_absolute},
-                         {"path_error_mean_m", p.path_error_mean_m},
-                         {"path_error_max_m", p.path_error_max_m},
-                         {"path_remaining_m", p.path_remaining_m},
-                         {"label_mismatch_frames", p.label_mismatch_frames},
-                         {"timing_error_frames", p.timing_error_frames},
-                         {"timing_error_max_frames", p.timing_error_max_frames},
-                         {"optimal", p.optimal},
-                         {"cut", p.cut},
-                         {"search_ms", p.search_ms},
-                         {"expansions", p.expansions},
-                         {"synthesis_ms", synth_ms},
-                         {"plant_feet", sopt.plant_feet},
-                         {"foot_aligned_junctions", !a->no_foot_align},
-                         {"foot_sliding_cm_per_contact_frame", sliding},
-                         {"contact_frames", contact_frames},
-                         {"transition_foot_sliding_cm_per_contact_frame", blend_sliding},
-                         {"transition_contact_frames", blend_contact_frames},
-                         {"segments", SegmentsJson(p)}};
+    json report = {{"dataset", ds.name},
+                   {"constraint", a->path_file.empty() ? "poses" : "path"},
+                   {"frames", p.frames},
+                   {"fps", idx->fps},
+                   {"duration_s", p.frames / idx->fps},
+                   {"cost", p.cost},
+                   {"cost_absolute", p.cost_absolute},
+                   {"path_error_mean_m", p.path_error_mean_m},
+                   {"path_error_max_m", p.path_error_max_m},
+                   {"path_remaining_m", p.path_remaining_m},
+                   {"label_mismatch_frames", p.label_mismatch_frames},
+                   {"timing_error_frames", p.timing_error_frames},
+                   {"timing_error_max_frames", p.timing_error_max_frames},
+                   {"optimal", p.optimal},
+                   {"cut", p.cut},
+                   {"search_ms", p.search_ms},
+                   {"expansions", p.expansions},
+                   {"synthesis_ms", synth_ms},
+                   {"plant_feet", sopt.plant_feet},
+                   {"foot_aligned_junctions", !a->no_foot_align},
+                   {"foot_sliding_cm_per_contact_frame", sliding},
+                   {"contact_frames", contact_frames},
+                   {"transition_foot_sliding_cm_per_contact_frame", blend_sliding},
+                   {"transition_contact_frames", blend_contact_frames},
+                   {"segments", SegmentsJson(p)}};
+    if (json g = files->Report(); !g.is_null()) report["glb"] = std::move(g);
     if (Status st = AtomicWriteFile(fs::path(a->out) / "report.json", report.dump(2) + "\n"); !st.ok()) return Fail(st);
     if (Status st =
             AtomicWriteFile(fs::path(a->out) / "trajectory.svg", PlanSvg(ds, g, *idx, p, path ? &*path : nullptr));
@@ -197,7 +261,7 @@ void RegisterSynthCommands(CLI::App& app) {
         "%s, junctions %s on them\n",
         sliding, contact_frames, blend_sliding, blend_contact_frames, sopt.plant_feet ? "pinned" : "not pinned",
         a->no_foot_align ? "not aligned" : "aligned");
-    std::printf("wrote %s/frame_*.%s, report.json, trajectory.svg\n", a->out.c_str(), a->format.c_str());
+    std::printf("wrote %s, report.json, trajectory.svg\n", files->Written(a->format).c_str());
   });
 }
 

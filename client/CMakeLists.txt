@@ -33,11 +33,33 @@ target_link_libraries(essgraph_client_common PUBLIC essgraph::base essgraph::pro
                       PRIVATE essgraph::constraint_json CLI11::CLI11 essgraph_warnings)
 target_compile_features(essgraph_client_common PUBLIC cxx_std_20)
 
+# --- essgraph_glb ----------------------------------------------------------------------------------
+# The glTF 2.0 export of a clip (glb_writer.h): used by essgraph-client (synth/drive --format glb) and by
+# the offline essgraph (cli/, synth --format glb), one copy for both. Thin: essgraph::base, Draco (as the
+# codec) and tinygltf, whose implementation is compiled in from Debian's header (tinygltf_impl.cpp), so
+# no libtinygltf.so is loaded at run time. Its definitions are PUBLIC: every file that includes tiny_gltf.h
+# (the tests read .glb files back with it) must see the declarations it was built with. TINYGLTF_ENABLE_DRACO
+# makes tinygltf's reader decode KHR_draco_mesh_compression (its writer never needs it).
+find_path(ESSGRAPH_TINYGLTF_INCLUDE_DIR tiny_gltf.h DOC "Folder of tiny_gltf.h (Debian: libtinygltf-dev)")
+if(NOT ESSGRAPH_TINYGLTF_INCLUDE_DIR)
+  message(FATAL_ERROR "tiny_gltf.h not found: install the Debian package libtinygltf-dev (scripts/packages.txt)")
+endif()
+add_library(essgraph_glb STATIC ${CMAKE_CURRENT_SOURCE_DIR}/glb_writer.cpp ${CMAKE_CURRENT_SOURCE_DIR}/tinygltf_impl.cpp)
+target_include_directories(essgraph_glb PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>)
+target_include_directories(essgraph_glb SYSTEM PUBLIC ${ESSGRAPH_TINYGLTF_INCLUDE_DIR})
+target_compile_definitions(essgraph_glb PUBLIC TINYGLTF_NO_STB_IMAGE TINYGLTF_NO_STB_IMAGE_WRITE
+                                               TINYGLTF_NO_EXTERNAL_IMAGE TINYGLTF_ENABLE_DRACO)
+target_link_libraries(essgraph_glb PUBLIC essgraph::base nlohmann_json::nlohmann_json draco::draco
+                      PRIVATE essgraph_warnings)
+target_compile_features(essgraph_glb PUBLIC cxx_std_20)
+# tinygltf's own code is not held to the project's warning flags.
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/tinygltf_impl.cpp PROPERTIES COMPILE_OPTIONS "-w")
+
 # --- essgraph-client ---------------------------------------------------------------------------------
 add_executable(essgraph-client client_main.cpp info_commands.cpp synth_command.cpp synth_report.cpp
                                frame_sink.cpp drive_command.cpp)
 # NEVER essgraph::core here (see the top of this file).
-target_link_libraries(essgraph-client PRIVATE essgraph_client_common essgraph::proto essgraph::codec essgraph_client_health
+target_link_libraries(essgraph-client PRIVATE essgraph_client_common essgraph_glb essgraph::proto essgraph::codec essgraph_client_health
                       gRPC::grpc++ nlohmann_json::nlohmann_json CLI11::CLI11 essgraph_warnings)
 target_compile_features(essgraph-client PRIVATE cxx_std_20)
 
@@ -50,7 +72,7 @@ target_link_libraries(essgraph-load PRIVATE essgraph_client_common essgraph::pro
 target_compile_features(essgraph-load PRIVATE cxx_std_20)
 
 # Guard: fail the configure if core ever reaches a client tool's direct link line.
-foreach(_target IN ITEMS essgraph_client_common essgraph-client essgraph-load)
+foreach(_target IN ITEMS essgraph_client_common essgraph_glb essgraph-client essgraph-load)
   get_target_property(_essgraph_client_libs ${_target} LINK_LIBRARIES)
   foreach(_lib IN LISTS _essgraph_client_libs)
     if(_lib MATCHES "essgraph(::|_)core")

@@ -15,6 +15,10 @@ using essgraph::client::ConnectionOptions;
 using essgraph::client::DriveArgs;
 using essgraph::client::SynthArgs;
 
+constexpr const char* kFormatHelp =
+    "obj or ply (frame_*.obj / .ply, one file per frame; default obj) or glb (clip.glb: the whole clip, glTF 2.0 "
+    "with Draco, docs/client_guide.md)";
+
 /// The command to run once the command line has parsed (set by the chosen subcommand).
 using Action = std::function<int()>;
 
@@ -58,7 +62,7 @@ void AddSynth(CLI::App& app, const ConnectionOptions& conn, Action& action) {
   constraint->add_option("--poses", a->poses_file, "pose/time constraint JSON (README \"Constraint files\")");
   constraint->require_option(1);
   cmd->add_option("--out", a->out, "output folder")->required();
-  cmd->add_option("--format", a->format, "obj or ply (default obj)")->check(CLI::IsMember({"obj", "ply"}));
+  cmd->add_option("--format", a->format, kFormatHelp)->check(CLI::IsMember({"obj", "ply", "glb"}));
   cmd->add_option("--bits", a->bits, "quantisation bits per coordinate, 1..20 (default: the server's, 14)")
       ->check(CLI::Range(1, 20));
   cmd->add_option("--first", a->first, "output index of the first frame to receive");
@@ -84,7 +88,7 @@ void AddDrive(CLI::App& app, const ConnectionOptions& conn, Action& action) {
                   "poses | stop}]} (docs/client_guide.md)")
       ->required();
   cmd->add_option("--out", a->synth.out, "output folder")->required();
-  cmd->add_option("--format", a->synth.format, "obj or ply (default obj)")->check(CLI::IsMember({"obj", "ply"}));
+  cmd->add_option("--format", a->synth.format, kFormatHelp)->check(CLI::IsMember({"obj", "ply", "glb"}));
   cmd->add_option("--bits", a->synth.bits, "quantisation bits per coordinate, 1..20 (default: the server's, 14)")
       ->check(CLI::Range(1, 20));
   cmd->add_option("--budget-ms", a->synth.budget_ms, "plan search budget in milliseconds (default: the server's, 50)")

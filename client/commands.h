@@ -14,7 +14,7 @@ struct SynthArgs {
   std::string dataset;
   std::string path_file, poses_file;  ///< exactly one is set (the command line enforces it)
   std::string out;
-  std::string format = "obj";                 ///< obj or ply
+  std::string format = "obj";                 ///< obj, ply (a file per frame) or glb (clip.glb)
   std::uint32_t bits = 0;                     ///< quantisation bits, 0: the server's default (14)
   std::optional<std::uint32_t> first, count;  ///< output frame window; absent: every frame
   std::uint32_t budget_ms = 0;                ///< plan search budget, 0: the server's default

@@ -83,7 +83,7 @@ class DriveSession {
     SetDeadline(ctx, conn);
     ctx.AddMetadata(kDatasetHeader, start_.dataset());
     const Clock::time_point t0 = Clock::now();
-    FrameSink sink(args_.synth.out, args_.synth.format == "ply" ? OutputFormat::kPly : OutputFormat::kObj, o, t0);
+    FrameSink sink(args_.synth.out, ParseOutputFormat(args_.synth.format), o, t0);
     auto stream = stub->Drive(&ctx);
     grpc::Status st = Play(*stream, sink);
     if (!st.ok()) {

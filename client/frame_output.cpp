@@ -20,6 +20,12 @@ void AppendLe(std::string& out, const void* p, std::size_t n) { out.append(stati
 
 }  // namespace
 
+OutputFormat ParseOutputFormat(const std::string& name) {
+  if (name == "ply") return OutputFormat::kPly;
+  if (name == "glb") return OutputFormat::kGlb;
+  return OutputFormat::kObj;
+}
+
 void ApplyPlacement(const essgraph::v1::Placement& placement, std::vector<float>& xyz) {
   const double c = std::cos(placement.yaw_rad()), s = std::sin(placement.yaw_rad());
   const double tx = placement.x_m(), tz = placement.z_m();

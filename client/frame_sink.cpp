@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <filesystem>
 
 #include "client_common.h"
 #include "frame_decode.h"
@@ -20,6 +21,11 @@ std::string MegabytesText(std::uint64_t bytes) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.1f MB", double(bytes) / 1e6);
   return buf;
+}
+
+/// An essgraph::Status as the grpc::Status of the same code (the codes are gRPC's, status.h).
+grpc::Status ToGrpc(const essgraph::Status& st) {
+  return st.ok() ? grpc::Status::OK : Error(static_cast<grpc::StatusCode>(st.code()), st.message());
 }
 
 grpc::Status CheckHeader(const v1::Header& h) {
@@ -59,6 +65,11 @@ grpc::Status FrameSink::Header(v1::SynthesizeResponse& msg) {
   bits_ = bits > 0 ? bits : codec::kDefaultQuantisationBits;
   if (grpc::Status st = CheckHeader(h); !st.ok()) return st;
   if (h.frame_count() == 0 && !h.live()) return grpc::Status::OK;
+  if (format_ == OutputFormat::kGlb) {
+    auto w = glb::ClipWriter::Create(h.vertex_count(), Triangles(), h.fps());
+    if (!w.ok()) return DataLoss("header: " + w.status().message());
+    glb_.emplace(std::move(*w));
+  }
   return StartDecoder(decoder_, h);
 }
 
@@ -84,7 +95,11 @@ grpc::Status FrameSink::Frame(const v1::Frame& f, std::size_t message_bytes) {
   if (received() == 0) outcome_.stream.time_to_first_frame_ms = MsSince(t0_);
   if (grpc::Status st = CheckIndex(f.index()); !st.ok()) return st;
   if (grpc::Status st = Decode(f); !st.ok()) return st;
-  if (grpc::Status st = WriteFrame(out_dir_, f.index(), format_, xyz_, Triangles()); !st.ok()) return st;
+  if (glb_) {
+    if (grpc::Status st = ToGrpc(glb_->AddFrame(xyz_)); !st.ok()) return st;
+  } else if (grpc::Status st = WriteFrame(out_dir_, f.index(), format_, xyz_, Triangles()); !st.ok()) {
+    return st;
+  }
   outcome_.stream.bytes_received += message_bytes;
   outcome_.stream.draco_bytes += f.draco().size();
   ++outcome_.stream.frames_received;
@@ -104,7 +119,7 @@ grpc::Status FrameSink::Finish() {
     if (received() != h.frame_count())
       return DataLoss("received " + std::to_string(received()) + " frames, the header announced " +
                       std::to_string(h.frame_count()));
-    return grpc::Status::OK;
+    return WriteGlb();
   }
   if (received() != h.planned_frames())
     return DataLoss("the live stream ended after " + std::to_string(received()) + " frames, its plan has " +
@@ -116,6 +131,16 @@ grpc::Status FrameSink::Finish() {
     outcome_.trajectory_xz.assign(h.root_trajectory_xz().begin(), h.root_trajectory_xz().end());
   else
     outcome_.trajectory_xz = centroids_xz_;
+  return WriteGlb();
+}
+
+grpc::Status FrameSink::WriteGlb() {
+  if (!glb_ || glb_->frames() == 0) return grpc::Status::OK;
+  auto bytes = glb_->Finish();
+  if (!bytes.ok()) return ToGrpc(bytes.status());
+  const std::string path = (std::filesystem::path(out_dir_) / glb::kClipFileName).string();
+  if (grpc::Status st = WriteFileAtomically(path, *bytes); !st.ok()) return st;
+  outcome_.glb = glb::FiguresJson(glb_->figures(), glb_->options(), glb::kClipFileName);
   return grpc::Status::OK;
 }
 

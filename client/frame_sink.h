@@ -1,8 +1,9 @@
 // The receiving end of a Synthesize or Drive stream in essgraph-client (synth, drive): checks the
 // stream (header first, consecutive indices; not live: the announced frame count; live: frames only
 // of decided indices and, at the end, exactly the plan's frames), decodes (either encoding,
-// frame_decode.h) and places every frame, writes it, and keeps the plan (a live stream's PlanUpdates
-// applied, live_plan.h) for report.json.
+// frame_decode.h) and places every frame, writes it (obj / ply: a file per frame as it arrives; glb: into
+// a glb::ClipWriter, clip.glb once the stream has ended whole), and keeps the plan (a live stream's
+// PlanUpdates applied, live_plan.h) for report.json.
 #pragma once
 
 #include <grpcpp/support/status.h>
@@ -18,6 +19,7 @@
 #include "essgraph/base/progress.h"
 #include "essgraph/v1/essgraph.pb.h"
 #include "frame_output.h"
+#include "glb_writer.h"
 #include "synth_report.h"
 
 namespace essgraph::client {
@@ -39,7 +41,8 @@ class FrameSink {
   grpc::Status Next(essgraph::v1::SynthesizeResponse& msg);
 
   /// After a clean end of stream: not live, every announced frame arrived; live, every planned frame.
-  /// Then the outcome's header holds the final plan and its trajectory_xz the root trajectory.
+  /// Then the outcome's header holds the final plan and its trajectory_xz the root trajectory, and with
+  /// glb, clip.glb is written (when any frame arrived) and the outcome's glb figures are set.
   grpc::Status Finish();
 
   bool live() const { return outcome_.header.live(); }
@@ -57,6 +60,7 @@ class FrameSink {
   grpc::Status Decode(const essgraph::v1::Frame& f);
   std::span<const std::uint32_t> Triangles() const;
   std::uint32_t Expected() const;
+  grpc::Status WriteGlb();
 
   std::string out_dir_;
   OutputFormat format_;
@@ -69,6 +73,7 @@ class FrameSink {
   std::vector<float> xyz_;
   std::vector<double> centroids_xz_;  ///< live streams: roots of the decoded frames, in case the plan has none
   Progress progress_;
+  std::optional<glb::ClipWriter> glb_;  ///< --format glb, from the header on
 };
 
 }  // namespace essgraph::client

@@ -44,7 +44,7 @@ grpc::Status Stream(const ConnectionOptions& conn, const SynthArgs& a, const v1:
   SetDeadline(ctx, conn);
   ctx.AddMetadata(kDatasetHeader, req.dataset());
   const Clock::time_point t0 = Clock::now();
-  FrameSink sink(a.out, a.format == "ply" ? OutputFormat::kPly : OutputFormat::kObj, o, t0);
+  FrameSink sink(a.out, ParseOutputFormat(a.format), o, t0);
   std::unique_ptr<grpc::ClientReader<v1::SynthesizeResponse>> reader = stub->Synthesize(&ctx, req);
   grpc::Status st = ReadStream(ctx, *reader, sink);
   o.stream.duration_ms = MsSince(t0);
@@ -103,7 +103,14 @@ void PrintSummary(const ConnectionOptions& conn, const SynthArgs& a, const Synth
       "mm)\n",
       s.time_to_first_frame_ms, s.duration_ms, s.bytes_received / 1e6,
       s.frames_received ? double(s.draco_bytes) / s.frames_received : 0.0, 1000 * s.max_quantisation_error_m);
-  std::printf("wrote %s/frame_*.%s, report.json, trajectory.svg\n", a.out.c_str(), a.format.c_str());
+  if (!o.glb.is_null())
+    std::printf("wrote %s/%s (%.2f MB, %s, %u frames in %.0f ms), report.json, trajectory.svg\n", a.out.c_str(),
+                glb::kClipFileName, o.glb["bytes"].get<double>() / 1e6, o.glb["compression"].get<std::string>().c_str(),
+                o.glb["frames"].get<std::uint32_t>(), o.glb["encode_ms"].get<double>());
+  else if (a.format == "glb")
+    std::printf("no frames, so no %s; wrote %s/report.json, trajectory.svg\n", glb::kClipFileName, a.out.c_str());
+  else
+    std::printf("wrote %s/frame_*.%s, report.json, trajectory.svg\n", a.out.c_str(), a.format.c_str());
 }
 
 int RunSynth(const ConnectionOptions& conn, const SynthArgs& a) {

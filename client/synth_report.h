@@ -38,6 +38,7 @@ struct SynthOutcome {
   StreamFigures stream;
   std::uint32_t plan_updates = 0;  ///< live streams: PlanUpdate messages applied to `header`
   bool plan_complete = false;      ///< live streams: a PlanUpdate said the plan is complete
+  nlohmann::json glb;              ///< --format glb: the report's "glb" object (glb::FiguresJson); else null
 };
 
 /// The report object (written as report.json, indented by 2).

@@ -156,6 +156,38 @@ gtest_discover_tests(essgraph_client_tests
   PROPERTIES
     LABELS unit)
 
+# The glTF writer (client/glb_writer.h) alone, on tiny meshes read back with tinygltf: linked as
+# the clients link it, never core.
+add_executable(essgraph_glb_tests glb/glb_writer_test.cpp)
+target_link_libraries(essgraph_glb_tests PRIVATE essgraph_glb GTest::gtest GTest::gtest_main
+                      essgraph_warnings)
+gtest_discover_tests(essgraph_glb_tests
+  DISCOVERY_MODE PRE_TEST
+  PROPERTIES
+    LABELS unit)
+
+# glTF export end to end (issue 15): the demo clip as clip.glb from essgraph-client (against an
+# essgraph-server subprocess) and from essgraph synth, through the Khronos glTF-Validator: Node.js runs
+# tests/gltf/validate.mjs with the npm package gltf-validator that scripts/npm_setup.sh installs (npm ci
+# of tests/gltf/package-lock.json; scripts/test.sh runs it). Nothing is fetched while the test runs.
+find_program(ESSGRAPH_NODE node)
+if(NOT ESSGRAPH_NODE)
+  set(ESSGRAPH_NODE node)  # fails visibly in the test: Node.js 18+ with npm is needed (scripts/npm_setup.sh)
+endif()
+add_executable(essgraph_glb_e2e_tests e2e/glb_export_test.cpp)
+target_link_libraries(essgraph_glb_e2e_tests PRIVATE GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json
+                      essgraph_warnings)
+target_include_directories(essgraph_glb_e2e_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/common)
+target_compile_definitions(essgraph_glb_e2e_tests PRIVATE ${ESSGRAPH_PROCESS_TEST_DEFINITIONS}
+  ESSGRAPH_NODE_BIN="${ESSGRAPH_NODE}"
+  ESSGRAPH_GLTF_VALIDATOR="${CMAKE_CURRENT_SOURCE_DIR}/gltf/validate.mjs"
+  ESSGRAPH_GLB_WORK_DIR="${ESSGRAPH_TEST_DATA_DIR}/glb-export"
+  ESSGRAPH_GLB_SEED_GRAPH="${ESSGRAPH_TEST_DATA_DIR}/builtin_default.esg")
+add_dependencies(essgraph_glb_e2e_tests essgraph-server essgraph-client essgraph)
+# One test, added whole so that it carries two labels (ctest -L gltf runs it alone).
+add_test(NAME glb_export COMMAND essgraph_glb_e2e_tests)
+set_tests_properties(glb_export PROPERTIES FIXTURES_REQUIRED shared_data LABELS "e2e;gltf")
+
 # Container image and Kubernetes deployment (docker/, deploy/; issue 7): what can be checked without a
 # container engine or a cluster (tests/deploy/check_deploy.py, Python 3 + PyYAML from packages.txt).
 # A part that cannot run here (no kubectl; no jq) exits 77 and is reported skipped, with the reason.
