@@ -60,6 +60,9 @@ int IndexComponentType(std::uint32_t points) {
   return points <= 65535 ? TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT : TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
 }
 
+/// Bytes of one index of a primitive with `points` points.
+std::size_t IndexBytes(std::uint32_t points) { return points <= 65535 ? 2 : 4; }
+
 }  // namespace
 
 const char* CompressionName(Compression c) { return c == Compression::kDraco ? "draco" : "none"; }
@@ -174,7 +177,7 @@ StatusOr<ClipWriter> ClipWriter::Create(std::uint32_t vertex_count, std::span<co
   } else {
     // The one index accessor every frame shares: the topology as it came.
     for (std::uint32_t i : triangles) {
-      if (IndexComponentType(vertex_count) == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT) {
+      if (IndexBytes(vertex_count) == 2) {
         const auto v = static_cast<std::uint16_t>(i);
         Append(s->bin, &v, sizeof v);
       } else {
@@ -212,8 +215,7 @@ Status ClipWriter::AddFrame(std::span<const float> xyz) {
   return Status::Ok();
 }
 
-Status ClipWriter::State::EncodeDraco(std::span<const float> xyz, const std::vector<float>& normals,
-                                      FrameRecord& rec) {
+Status ClipWriter::State::EncodeDraco(std::span<const float> xyz, const std::vector<float>& normals, FrameRecord& rec) {
   mesh.attribute(position_att)->buffer()->Write(0, xyz.data(), xyz.size_bytes());
   mesh.attribute(normal_att)->buffer()->Write(0, normals.data(), normals.size() * sizeof(float));
   draco::Encoder enc;
@@ -223,7 +225,8 @@ Status ClipWriter::State::EncodeDraco(std::span<const float> xyz, const std::vec
   enc.SetAttributeQuantization(draco::GeometryAttribute::NORMAL, opt.normal_bits);
   draco::EncoderBuffer out;
   if (const draco::Status st = enc.EncodeMeshToBuffer(mesh, &out); !st.ok())
-    return InternalError("glb: Draco encoding of frame " + std::to_string(frames.size()) + ": " + st.error_msg_string());
+    return InternalError("glb: Draco encoding of frame " + std::to_string(frames.size()) + ": " +
+                         st.error_msg_string());
   // Decoded once here: the accessors must state the counts and bounds a reader gets (edgebreaker may
   // split a vertex where the surface is not a manifold, and quantisation moves the extremes).
   draco::DecoderBuffer in;
@@ -272,9 +275,7 @@ StatusOr<std::string> ClipWriter::Finish() {
   const Clock::time_point t0 = Clock::now();
   s_->finished = true;
   if (s_->opt.compression == Compression::kNone) {
-    const std::size_t index_bytes =
-        s_->triangles.size() * (IndexComponentType(s_->vertex_count) == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT ? 2 : 4);
-    s_->figures.geometry_bytes += index_bytes;
+    s_->figures.geometry_bytes += s_->triangles.size() * IndexBytes(s_->vertex_count);
   }
   std::string glb = s_->Container();
   s_->figures.frames = static_cast<std::uint32_t>(s_->frames.size());
@@ -322,11 +323,7 @@ std::string ClipWriter::State::Container() {
   const bool draco = opt.compression == Compression::kDraco;
   int shared_indices = -1;
   if (!draco) {
-    const int view = add_view(0, triangles.size() * (IndexComponentType(vertex_count) ==
-                                                             TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT
-                                                         ? 2
-                                                         : 4),
-                              kElementArrayBuffer);
+    const int view = add_view(0, triangles.size() * IndexBytes(vertex_count), kElementArrayBuffer);
     shared_indices = add_accessor(view, 0, IndexComponentType(vertex_count), triangles.size(), TINYGLTF_TYPE_SCALAR);
   } else {
     m.extensionsUsed.push_back(kDracoExtension);
@@ -357,9 +354,10 @@ std::string ClipWriter::State::Container() {
     } else {
       const int pos_view = add_view(f.view_offset, f.view_bytes, kArrayBuffer);
       const int nrm_view = add_view(f.view_offset + f.view_bytes, f.view_bytes, kArrayBuffer);
-      prim.attributes["POSITION"] = add_accessor(pos_view, 0, TINYGLTF_COMPONENT_TYPE_FLOAT, f.points,
-                                                 TINYGLTF_TYPE_VEC3, lo, hi);
-      prim.attributes["NORMAL"] = add_accessor(nrm_view, 0, TINYGLTF_COMPONENT_TYPE_FLOAT, f.points, TINYGLTF_TYPE_VEC3);
+      prim.attributes["POSITION"] =
+          add_accessor(pos_view, 0, TINYGLTF_COMPONENT_TYPE_FLOAT, f.points, TINYGLTF_TYPE_VEC3, lo, hi);
+      prim.attributes["NORMAL"] =
+          add_accessor(nrm_view, 0, TINYGLTF_COMPONENT_TYPE_FLOAT, f.points, TINYGLTF_TYPE_VEC3);
       prim.indices = shared_indices;
     }
     char name[32];

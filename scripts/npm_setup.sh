@@ -2,7 +2,8 @@
 # Installs the npm packages the tests use, exactly as their lockfiles pin them (`npm ci`), into
 # node_modules/ next to each package.json (ignored by git). Idempotent: a folder whose lockfile has not
 # changed since its last install (a stamp in node_modules holds the lockfile's sha256) is left alone, so
-# nothing is fetched then. Folders: tests/gltf (the Khronos glTF-Validator); arguments replace the list.
+# nothing is fetched then. Folders: tests/gltf (the Khronos glTF-Validator, three.js and draco3d for the
+# glTF tests); arguments replace the list.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 dirs=("$@")

@@ -167,9 +167,10 @@ gtest_discover_tests(essgraph_glb_tests
     LABELS unit)
 
 # glTF export end to end (issue 15): the demo clip as clip.glb from essgraph-client (against an
-# essgraph-server subprocess) and from essgraph synth, through the Khronos glTF-Validator: Node.js runs
-# tests/gltf/validate.mjs with the npm package gltf-validator that scripts/npm_setup.sh installs (npm ci
-# of tests/gltf/package-lock.json; scripts/test.sh runs it). Nothing is fetched while the test runs.
+# essgraph-server subprocess) and from essgraph synth, through the Khronos glTF-Validator and three.js's
+# GLTFLoader: Node.js runs tests/gltf/validate.mjs and three_load.mjs with the npm packages (gltf-validator,
+# three, draco3d) that scripts/npm_setup.sh installs (npm ci of tests/gltf/package-lock.json; scripts/test.sh
+# runs it). Nothing is fetched while the test runs.
 find_program(ESSGRAPH_NODE node)
 if(NOT ESSGRAPH_NODE)
   set(ESSGRAPH_NODE node)  # fails visibly in the test: Node.js 18+ with npm is needed (scripts/npm_setup.sh)

@@ -2,8 +2,10 @@
 // as clip.glb by `essgraph-client synth --format glb` against an essgraph-server subprocess and by
 // `essgraph synth --format glb` (Draco, and --glb-compression none), each run through the Khronos
 // glTF-Validator (tests/gltf/validate.mjs, npm gltf-validator installed by scripts/npm_setup.sh): no
-// errors (warnings and infos are listed in the output). The Draco file is also held to the goal of
-// issue 15: at least 10x smaller than the same clip's OBJ frames.
+// errors (warnings and infos are listed in the output). The client's file is loaded and played with
+// three.js's GLTFLoader and AnimationMixer (tests/gltf/three_load.mjs: Draco decoded by draco3d, every
+// frame shown alone at its time). The Draco file is also held to the goal of issue 15: at least 10x
+// smaller than the same clip's OBJ frames.
 #include <gtest/gtest.h>
 
 #include <cstdint>
@@ -105,8 +107,9 @@ void ExpectValid(const json& report, std::uint32_t frames) {
 
 TEST(GlbExport, DemoClipFromBothToolsPassesTheKhronosValidatorAndIsTenTimesSmallerThanObj) {
   ASSERT_TRUE(fs::exists(kSeed)) << "the build_builtin_graph fixture did not run: " << kSeed;
-  ASSERT_TRUE(fs::exists(kValidator.parent_path() / "node_modules" / "gltf-validator" / "package.json"))
-      << "the glTF validator is not installed: run scripts/npm_setup.sh (scripts/test.sh does)";
+  for (const char* package : {"gltf-validator", "three", "draco3d"})
+    ASSERT_TRUE(fs::exists(kValidator.parent_path() / "node_modules" / package / "package.json"))
+        << "the npm package " << package << " is not installed: run scripts/npm_setup.sh (scripts/test.sh does)";
   const fs::path dir = FreshDir("demo");
   const fs::path log = dir / "commands.log";
   proc::SeedCache(kBin, dir / "cache", kSeed, log);
@@ -156,11 +159,29 @@ TEST(GlbExport, DemoClipFromBothToolsPassesTheKhronosValidatorAndIsTenTimesSmall
   // The uncompressed file is validated down to its data: every accessor's bounds and every normal.
   EXPECT_EQ(reports[2].value("warnings", -1), 0) << reports[2].dump();
 
+  // three.js, as a page loads it.
+  std::string cmd = ESSGRAPH_NODE_BIN;
+  for (const std::string& arg : {Quote(kValidator.parent_path() / "three_load.mjs"), Quote(streamed / "clip.glb"),
+                                 std::to_string(frames), rs["fps"].dump()}) {
+    cmd += ' ';
+    cmd += arg;
+  }
+  const proc::Run three = proc::Shell(cmd, dir / "three.stderr");
+  std::printf("[ three.js ] %s", three.out.c_str());
+  EXPECT_EQ(three.exit_code, 0) << three.out << " (see " << dir / "three.stderr"
+                                << ")";
+  const json loaded = json::parse(three.out, nullptr, false);
+  ASSERT_TRUE(loaded.is_object()) << three.out;
+  EXPECT_EQ(loaded["frames"], frames);
+  EXPECT_EQ(loaded["frames_shown_alone"], frames);
+  EXPECT_EQ(loaded["vertices"], 3814);
+  EXPECT_EQ(loaded["triangles"], 7624);
+
   std::size_t obj_files = 0;
   const std::uintmax_t obj_bytes = FilesBytes(obj, ".obj", &obj_files);
   EXPECT_EQ(obj_files, frames);
-  const std::uintmax_t glb_streamed = fs::file_size(streamed / "clip.glb"), glb_draco = fs::file_size(draco / "clip.glb"),
-                       glb_none = fs::file_size(none / "clip.glb");
+  const std::uintmax_t glb_streamed = fs::file_size(streamed / "clip.glb"),
+                       glb_draco = fs::file_size(draco / "clip.glb"), glb_none = fs::file_size(none / "clip.glb");
   EXPECT_EQ(rs["glb"]["bytes"], glb_streamed);
   std::printf(
       "[ measured ] %u frames: OBJ frames %.2f MB; clip.glb Draco %.2f MB (client, %.1fx smaller than OBJ; written "

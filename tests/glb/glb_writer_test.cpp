@@ -2,6 +2,8 @@
 // both ways, read back with tinygltf (whose reader decodes the Draco primitives): nodes, meshes, accessors
 // (counts, types, min/max against the data), the topology (shared, or decoded with its orientation), the
 // positions within the quantisation bound, the animation's times and steps, and the refusals.
+#include "glb_writer.h"
+
 #include <gtest/gtest.h>
 #include <tiny_gltf.h>
 
@@ -12,8 +14,6 @@
 #include <cstring>
 #include <string>
 #include <vector>
-
-#include "glb_writer.h"
 
 namespace essgraph::glb {
 namespace {
@@ -30,8 +30,7 @@ constexpr double kFps = 30;
 std::vector<float> Frame(int k) {
   const float base[4][3] = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
   std::vector<float> xyz;
-  for (const auto& v : base)
-    xyz.insert(xyz.end(), {v[0] + 0.1f * k, v[1] * (1 + 0.05f * k), v[2] + 0.2f * k});
+  for (const auto& v : base) xyz.insert(xyz.end(), {v[0] + 0.1f * k, v[1] * (1 + 0.05f * k), v[2] + 0.2f * k});
   return xyz;
 }
 
@@ -292,8 +291,8 @@ TEST(GlbWriter, NormalsAreAreaWeightedAndUnit) {
   for (std::size_t i = 0; i < n.size(); i += 3)
     EXPECT_NEAR(n[i] * n[i] + n[i + 1] * n[i + 1] + n[i + 2] * n[i + 2], 1.0, 1e-6);
   // A vertex no triangle uses gets (0, 1, 0).
-  const std::vector<float> lone = VertexNormals(std::vector<float>{0, 0, 0, 1, 0, 0, 0, 1, 0, 5, 5, 5},
-                                                std::vector<std::uint32_t>{0, 1, 2});
+  const std::vector<float> lone =
+      VertexNormals(std::vector<float>{0, 0, 0, 1, 0, 0, 0, 1, 0, 5, 5, 5}, std::vector<std::uint32_t>{0, 1, 2});
   EXPECT_EQ((std::vector<float>(lone.begin() + 9, lone.end())), (std::vector<float>{0, 1, 0}));
 }
 
