@@ -49,8 +49,25 @@ target_link_libraries(essgraph-load PRIVATE essgraph_client_common essgraph::pro
                       nlohmann_json::nlohmann_json CLI11::CLI11 essgraph_warnings)
 target_compile_features(essgraph-load PRIVATE cxx_std_20)
 
+# --- essgraph-web ------------------------------------------------------------------------------------
+# The preview page and gRPC-Web for browsers (civetweb, from Debian as a dependency of prometheus-cpp):
+# thin like the others, proto + gRPC only; it serves <build>/preview (web/CMakeLists.txt) by default.
+if(ESSGRAPH_BUILD_WEB)
+  find_package(civetweb CONFIG REQUIRED)
+  add_executable(essgraph-web web_gateway.cpp)
+  target_link_libraries(essgraph-web PRIVATE essgraph_client_common essgraph::proto gRPC::grpc++ civetweb::civetweb
+                        spdlog::spdlog CLI11::CLI11 essgraph_warnings)
+  target_compile_definitions(essgraph-web PRIVATE ESSGRAPH_WEB_DEFAULT_DIR="${ESSGRAPH_WEB_OUT}")
+  add_dependencies(essgraph-web essgraph_web_page)
+  target_compile_features(essgraph-web PRIVATE cxx_std_20)
+endif()
+
 # Guard: fail the configure if core ever reaches a client tool's direct link line.
-foreach(_target IN ITEMS essgraph_client_common essgraph-client essgraph-load)
+set(_essgraph_thin_targets essgraph_client_common essgraph-client essgraph-load)
+if(ESSGRAPH_BUILD_WEB)
+  list(APPEND _essgraph_thin_targets essgraph-web)
+endif()
+foreach(_target IN LISTS _essgraph_thin_targets)
   get_target_property(_essgraph_client_libs ${_target} LINK_LIBRARIES)
   foreach(_lib IN LISTS _essgraph_client_libs)
     if(_lib MATCHES "essgraph(::|_)core")

@@ -2,12 +2,14 @@
 # The main job on the built-in character: essgraph-server up (its essential graph built once and
 # cached), a thin-client request along a path (walk, then run), frames decoded and written, pictures
 # out. Then the same clip offline with the essgraph CLI, and pictures of the dataset and the graph.
-# Output goes to OUT (default: out/demo). PORT (default 50051) is where the server listens.
+# Output goes to OUT (default: out/demo). PORT (default 50051) is where the server listens, WEB_PORT
+# (default 8080) the preview page.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="${BUILD_DIR:-$root/build}"
 out="${OUT:-$root/out/demo}"
 port="${PORT:-50051}"
+web_port="${WEB_PORT:-8080}"
 "$root/scripts/build.sh"
 essgraph="$build/cli/essgraph"
 server="$build/server/essgraph-server"
@@ -26,8 +28,20 @@ done
 "$client" --server "127.0.0.1:$port" datasets
 rm -rf "$out/clip"
 "$client" --server "127.0.0.1:$port" synth --dataset builtin --path "$root/docs/examples/walk_then_run.json" --out "$out/clip"
-kill -TERM $server_pid
-wait $server_pid || true
+
+# The preview page (essgraph-web: the page and gRPC-Web) in headless Chromium: the path drawn on the
+# floor, the clip streamed and played; a screenshot mid-clip goes to preview.png.
+"$build/client/essgraph-web" --listen "127.0.0.1:$web_port" --server "127.0.0.1:$port" > "$out/web.log" 2>&1 &
+web_pid=$!
+trap 'kill -TERM $server_pid $web_pid 2>/dev/null || true; wait 2>/dev/null || true' EXIT
+if ! (cd "$root/web" && node test/preview_test.mjs --url "http://127.0.0.1:$web_port/" \
+        --path "$root/docs/examples/preview_path.json" --out "$out/preview" > "$out/preview.log" 2>&1); then
+  echo "demo: the preview page reported problems (see $out/preview.log):" >&2
+  grep FAIL "$out/preview.log" >&2 || tail -5 "$out/preview.log" >&2
+fi
+[ -f "$out/preview/preview.png" ] && cp "$out/preview/preview.png" "$out/preview.png"
+kill -TERM $server_pid $web_pid
+wait $server_pid $web_pid || true
 trap - EXIT
 "$essgraph" dataset render "$out/clip" --frames 8 --azimuth 70 --out "$out/clip.png"
 
@@ -41,4 +55,6 @@ trap - EXIT
 rm -rf "$out/offline_clip"
 "$essgraph" synth "$out/builtin.esg" --path "$root/docs/examples/walk_then_run.json" --out "$out/offline_clip"
 echo "demo: streamed clip in $out/clip (frames, report.json, trajectory.svg) and $out/clip.png;" \
-     "server log $out/server.log; offline clip in $out/offline_clip; pictures $out/walk.png $out/graph.svg"
+     "the preview page's screenshot $out/preview.png; server log $out/server.log;" \
+     "offline clip in $out/offline_clip; pictures $out/walk.png $out/graph.svg"
+echo "demo: to watch a clip in your browser, run scripts/preview.sh and open http://127.0.0.1:$web_port/"

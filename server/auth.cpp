@@ -61,7 +61,8 @@ StatusOr<std::shared_ptr<const TokenTable>> TokenTable::Parse(std::string_view t
     TokenGrant g;
     g.name = t["name"].get<std::string>();
     if (!names.insert(g.name).second) return expected(where + ": name '" + g.name + "' is used twice");
-    if (!t.contains("token") || !t["token"].is_string()) return expected(where + " ('" + g.name + "') needs a string 'token'");
+    if (!t.contains("token") || !t["token"].is_string())
+      return expected(where + " ('" + g.name + "') needs a string 'token'");
     const std::string token = t["token"].get<std::string>();
     if (token.size() < kMinTokenLength)
       return InvalidArgumentError(origin + ": " + where + " ('" + g.name + "'): a token needs at least " +
@@ -71,7 +72,9 @@ StatusOr<std::shared_ptr<const TokenTable>> TokenTable::Parse(std::string_view t
         return InvalidArgumentError(origin + ": " + where + " ('" + g.name +
                                     "'): a token is printable ASCII without spaces (it travels in a header)");
     for (const auto& [other, grant] : table->tokens_)
-      if (other == token) return InvalidArgumentError(origin + ": " + where + " ('" + g.name + "') repeats the token of '" + grant.name + "'");
+      if (other == token)
+        return InvalidArgumentError(origin + ": " + where + " ('" + g.name + "') repeats the token of '" + grant.name +
+                                    "'");
     if (!t.contains("datasets") || !t["datasets"].is_array() || t["datasets"].empty())
       return expected(where + " ('" + g.name + "') needs a non-empty 'datasets' list (\"*\": every dataset)");
     for (const json& d : t["datasets"]) {
@@ -92,8 +95,9 @@ StatusOr<const TokenGrant*> TokenTable::Authenticate(
     const std::multimap<grpc::string_ref, grpc::string_ref>& metadata) const {
   const auto it = metadata.find("authorization");
   if (it == metadata.end())
-    return UnauthenticatedError("this server needs a bearer token ('authorization: Bearer <token>' metadata; "
-                                "essgraph-client --token or ESSGRAPH_TOKEN)");
+    return UnauthenticatedError(
+        "this server needs a bearer token ('authorization: Bearer <token>' metadata; "
+        "essgraph-client --token or ESSGRAPH_TOKEN)");
   std::string_view value(it->second.data(), it->second.size());
   constexpr std::string_view kBearer = "Bearer ";
   if (value.size() <= kBearer.size() || value.substr(0, kBearer.size()) != kBearer)

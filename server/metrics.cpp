@@ -34,8 +34,9 @@ ServiceMetrics::ServiceMetrics() : registry_(std::make_shared<prometheus::Regist
                     .Register(*registry_);
   plan_queue_ = &prometheus::BuildHistogram()
                      .Name("essgraph_plan_queue_seconds")
-                     .Help("time a plan-pool job waited for a thread, by kind (first: a stream's first horizon "
-                           "or whole plan; more: a live stream's next horizon; steer: a Drive command)")
+                     .Help(
+                         "time a plan-pool job waited for a thread, by kind (first: a stream's first horizon "
+                         "or whole plan; more: a live stream's next horizon; steer: a Drive command)")
                      .Register(*registry_);
   plan_search_ = &prometheus::BuildHistogram()
                       .Name("essgraph_plan_search_seconds")
@@ -58,7 +59,9 @@ void ServiceMetrics::Finished(std::string_view method, StatusCode code) {
   requests_->Add({{"method", std::string(method)}, {"code", StatusCodeName(code)}}).Increment();
 }
 
-void ServiceMetrics::FirstFrame(std::string_view method, double seconds) { Stream(method).first_frame->Observe(seconds); }
+void ServiceMetrics::FirstFrame(std::string_view method, double seconds) {
+  Stream(method).first_frame->Observe(seconds);
+}
 
 void ServiceMetrics::FrameSent(std::string_view method, std::size_t bytes, double gap_s) {
   const PerStream& s = Stream(method);

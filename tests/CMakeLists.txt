@@ -189,5 +189,13 @@ add_test(NAME load_full_scale
 set_tests_properties(load_full_scale PROPERTIES LABELS "long;load" TIMEOUT 3600 RUN_SERIAL TRUE)
 
 # Every tracked C++ source matches .clang-format (scripts/format.sh rewrites them; --check only reads).
+# The preview page in headless Chromium (tests/web/preview_test.sh, web/test/preview_test.mjs).
+if(ESSGRAPH_BUILD_WEB)
+  add_test(NAME web_preview
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/web/preview_test.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR}
+                   ${ESSGRAPH_TEST_DATA_DIR}/builtin_default.esg ${ESSGRAPH_TEST_DATA_DIR}/web-preview)
+  set_tests_properties(web_preview PROPERTIES LABELS web FIXTURES_REQUIRED shared_data TIMEOUT 600)
+endif()
+
 add_test(NAME format_check COMMAND ${PROJECT_SOURCE_DIR}/scripts/format.sh --check)
 set_tests_properties(format_check PROPERTIES LABELS format)

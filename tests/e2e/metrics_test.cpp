@@ -101,8 +101,7 @@ TEST_F(Metrics, TheScrapeCountsTheTrafficItSaw) {
   std::map<std::string, double> s;
   for (int i = 0; i < 100; ++i) {
     s = Samples(HttpGet(server_->metrics_port(), "/metrics"));
-    if (s[R"(essgraph_requests_total{code="NOT_FOUND",method="Synthesize"})"] == 1 &&
-        s["essgraph_streams_open"] == 0)
+    if (s[R"(essgraph_requests_total{code="NOT_FOUND",method="Synthesize"})"] == 1 && s["essgraph_streams_open"] == 0)
       break;
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }

@@ -52,7 +52,8 @@ client::Security MutualTls(const std::string& who, std::string token = {}) {
   return s;
 }
 
-std::shared_ptr<grpc::Channel> Channel(const EssGraphServer& server, client::Security s, const std::string& host = "localhost") {
+std::shared_ptr<grpc::Channel> Channel(const EssGraphServer& server, client::Security s,
+                                       const std::string& host = "localhost") {
   EXPECT_TRUE(client::LoadSecurity(s).ok());
   return client::MakeChannel(host + ":" + std::to_string(server.port()), s, grpc::ChannelArguments());
 }

@@ -58,10 +58,22 @@ static_resources:
                   virtual_hosts:
                     - name: essgraph
                       domains: ["*"]
+                      # Browsers (the preview page, web/) call from another origin: CORS for gRPC-Web.
+                      # Restrict allow_origin_string_match to the page's origin in production.
+                      typed_per_filter_config:
+                        envoy.filters.http.cors:
+                          "@type": type.googleapis.com/envoy.extensions.filters.http.cors.v3.CorsPolicy
+                          allow_origin_string_match:
+                            - safe_regex: { regex: ".*" }
+                          allow_methods: "POST, OPTIONS"
+                          allow_headers: "content-type, x-grpc-web, x-user-agent, grpc-timeout, authorization, x-essgraph-dataset"
+                          expose_headers: "grpc-status, grpc-message"
+                          max_age: "86400"
                       routes:
+                        # gRPC, and gRPC-Web from browsers (the grpc_web filter below turns it into
+                        # gRPC; no `grpc: {}` match, so that its CORS preflight and content type route too).
                         - match:
                             prefix: "/essgraph.v1.EssGraph/"
-                            grpc: {}
                           route:
                             cluster: essgraph
                             # Streams last as long as the client reads: no route timeout (the default
@@ -96,6 +108,14 @@ static_resources:
                       headers:
                         - name: ":path"
                           string_match: { exact: "/healthz" }
+                  # gRPC-Web (application/grpc-web+proto from browsers) to gRPC, the same protocol
+                  # essgraph-web speaks locally; then CORS for the page's origin.
+                  - name: envoy.filters.http.grpc_web
+                    typed_config:
+                      "@type": type.googleapis.com/envoy.extensions.filters.http.grpc_web.v3.GrpcWeb
+                  - name: envoy.filters.http.cors
+                    typed_config:
+                      "@type": type.googleapis.com/envoy.extensions.filters.http.cors.v3.Cors
                   - name: envoy.filters.http.router
                     typed_config:
                       "@type": type.googleapis.com/envoy.extensions.filters.http.router.v3.Router
