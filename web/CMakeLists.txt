@@ -17,6 +17,9 @@ set(_files
   ${PROJECT_SOURCE_DIR}/proto/essgraph/v1/essgraph.proto|essgraph.proto
   ${_nm}/three/build/three.module.js|vendor/three.module.js
   ${_nm}/three/examples/jsm/controls/OrbitControls.js|vendor/addons/controls/OrbitControls.js
+  ${_nm}/three/examples/jsm/loaders/GLTFLoader.js|vendor/addons/loaders/GLTFLoader.js
+  ${_nm}/three/examples/jsm/utils/BufferGeometryUtils.js|vendor/addons/utils/BufferGeometryUtils.js
+  ${_nm}/three/examples/jsm/libs/meshopt_decoder.module.js|vendor/addons/libs/meshopt_decoder.module.js
   ${_nm}/protobufjs/dist/protobuf.min.js|vendor/protobuf.min.js
   # Google's Draco decoder (npm draco3d): the Emscripten build runs in browsers too (it detects them).
   ${_nm}/draco3d/draco_decoder_nodejs.js|vendor/draco_decoder.js

@@ -3,6 +3,8 @@
 // decodes frames with Google's Draco decoder (WASM) as the C++ client does (frames.js).
 import * as THREE from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
+import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
+import { MeshoptDecoder } from 'three/addons/libs/meshopt_decoder.module.js';
 import { call } from './grpcweb.js';
 import { FrameDecoder } from './frames.js';
 import { pathConstraint } from './path.js';
@@ -21,6 +23,7 @@ const state = {
   goAt: 0, ttffMs: null, shownTimes: [], status: 'idle', error: null, abort: null,
 };
 let types, draco, scene, camera, renderer, controls, mesh, pathLine, followedLine, markers;
+let glb = null;  // a .glb clip opened in the page: { root, mixer, clock }
 // One material for every stream, its shaders compiled at start (initScene), not on the first frame.
 const material = new THREE.MeshStandardMaterial({ color: 0xc9ccd3, roughness: 0.7, metalness: 0.0 });
 
@@ -119,6 +122,10 @@ function resetStream() {
   Object.assign(state, { header: null, frames: [], bytes: 0, trajectory: [], planned: 0, complete: false,
                          figures: {}, shown: -1, dropped: 0, ttffMs: null, shownTimes: [], error: null });
   $('error').textContent = '';
+  if (glb) {
+    scene.remove(glb.root);
+    glb = null;
+  }
   if (mesh) {
     scene.remove(mesh);
     mesh.geometry.dispose();
@@ -220,6 +227,7 @@ function tick() {
     $('scrub').max = String(n - 1);
     if (state.playing) $('scrub').value = String(state.shown);
   }
+  if (glb) glb.mixer.update(glb.clock.getDelta());
   controls.update();
   const r0 = performance.now();
   renderer.render(scene, camera);
@@ -245,6 +253,28 @@ function overlay() {
   ].join('\n');
 }
 
+// --- .glb clips (essgraph-client synth --format glb) ----------------------------------------------
+async function openGlb(buffer) {
+  const loader = new GLTFLoader().setMeshoptDecoder(MeshoptDecoder);
+  const gltf = await loader.parseAsync(buffer, './');
+  if (glb) scene.remove(glb.root);
+  const root = gltf.scene;
+  let meshes = 0, morphTargets = 0;
+  root.traverse((o) => {
+    if (!o.isMesh) return;
+    meshes += 1;
+    morphTargets += Object.values(o.geometry.morphAttributes)[0]?.length ?? 0;
+    if (!o.material || o.material.type === 'MeshStandardMaterial') o.material = material;
+  });
+  const mixer = new THREE.AnimationMixer(root);
+  for (const clip of gltf.animations) mixer.clipAction(clip).play();
+  glb = { root, mixer, clock: new THREE.Clock() };
+  scene.add(root);
+  if (mesh) mesh.visible = false;
+  return { meshes, morphTargets, animations: gltf.animations.length,
+           duration: Math.max(0, ...gltf.animations.map((a) => a.duration)) };
+}
+
 // --- start ---------------------------------------------------------------------------------------
 async function init() {
   const text = await (await fetch('./essgraph.proto')).text();
@@ -268,6 +298,10 @@ async function init() {
   $('dataset').addEventListener('change', pick);
   pick();
   $('go').addEventListener('click', go);
+  $('glb').addEventListener('change', async () => {
+    const f = $('glb').files[0];
+    if (f) openGlb(await f.arrayBuffer()).catch(showError);
+  });
   $('clear').addEventListener('click', () => { state.path = []; state.labels = []; drawPath(); });
   $('play').addEventListener('click', () => {
     state.playing = !state.playing;
@@ -305,6 +339,8 @@ window.essgraph = {
     if (mesh) mesh.visible = was;
     return { w, h, cells: out };
   },
+  /// Opens a .glb clip (bytes) in the scene and plays its animations; what it holds.
+  openGlb,
   /// World positions of received frame i, as a plain array.
   positions: (i) => Array.from(state.frames[i] ?? []),
   summary: () => ({
