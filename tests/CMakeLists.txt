@@ -168,12 +168,12 @@ gtest_discover_tests(essgraph_glb_tests
 
 # glTF export end to end (issue 15): the demo clip as clip.glb from essgraph-client (against an
 # essgraph-server subprocess) and from essgraph synth, through the Khronos glTF-Validator and three.js's
-# GLTFLoader: Node.js runs tests/gltf/validate.mjs and three_load.mjs with the npm packages (gltf-validator,
-# three, draco3d) that scripts/npm_setup.sh installs (npm ci of tests/gltf/package-lock.json; scripts/test.sh
-# runs it). Nothing is fetched while the test runs.
+# GLTFLoader: Node.js runs tests/gltf/validate.mjs and three_load.mjs with the npm packages gltf-validator,
+# three and draco3d of web/package-lock.json (installed into web/node_modules by scripts/setup.sh with
+# npm ci, as for the preview page). Nothing is fetched while the test runs.
 find_program(ESSGRAPH_NODE node)
 if(NOT ESSGRAPH_NODE)
-  set(ESSGRAPH_NODE node)  # fails visibly in the test: Node.js 18+ with npm is needed (scripts/npm_setup.sh)
+  set(ESSGRAPH_NODE node)  # fails visibly in the test: scripts/setup.sh installs Node.js and npm when missing
 endif()
 add_executable(essgraph_glb_e2e_tests e2e/glb_export_test.cpp)
 target_link_libraries(essgraph_glb_e2e_tests PRIVATE GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json
@@ -182,6 +182,7 @@ target_include_directories(essgraph_glb_e2e_tests PRIVATE ${CMAKE_CURRENT_SOURCE
 target_compile_definitions(essgraph_glb_e2e_tests PRIVATE ${ESSGRAPH_PROCESS_TEST_DEFINITIONS}
   ESSGRAPH_NODE_BIN="${ESSGRAPH_NODE}"
   ESSGRAPH_GLTF_VALIDATOR="${CMAKE_CURRENT_SOURCE_DIR}/gltf/validate.mjs"
+  ESSGRAPH_NODE_MODULES="${PROJECT_SOURCE_DIR}/web/node_modules"
   ESSGRAPH_GLB_WORK_DIR="${ESSGRAPH_TEST_DATA_DIR}/glb-export"
   ESSGRAPH_GLB_SEED_GRAPH="${ESSGRAPH_TEST_DATA_DIR}/builtin_default.esg")
 add_dependencies(essgraph_glb_e2e_tests essgraph-server essgraph-client essgraph)
@@ -222,5 +223,13 @@ add_test(NAME load_full_scale
 set_tests_properties(load_full_scale PROPERTIES LABELS "long;load" TIMEOUT 3600 RUN_SERIAL TRUE)
 
 # Every tracked C++ source matches .clang-format (scripts/format.sh rewrites them; --check only reads).
+# The preview page in headless Chromium (tests/web/preview_test.sh, web/test/preview_test.mjs).
+if(ESSGRAPH_BUILD_WEB)
+  add_test(NAME web_preview
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/web/preview_test.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR}
+                   ${ESSGRAPH_TEST_DATA_DIR}/builtin_default.esg ${ESSGRAPH_TEST_DATA_DIR}/web-preview)
+  set_tests_properties(web_preview PROPERTIES LABELS web FIXTURES_REQUIRED shared_data TIMEOUT 600)
+endif()
+
 add_test(NAME format_check COMMAND ${PROJECT_SOURCE_DIR}/scripts/format.sh --check)
 set_tests_properties(format_check PROPERTIES LABELS format)

@@ -1,7 +1,8 @@
 // glTF export end to end: the built-in character's demo clip (docs/examples/walk_then_run.json) written
 // as clip.glb by `essgraph-client synth --format glb` against an essgraph-server subprocess and by
 // `essgraph synth --format glb` (Draco, and --glb-compression none), each run through the Khronos
-// glTF-Validator (tests/gltf/validate.mjs, npm gltf-validator installed by scripts/npm_setup.sh): no
+// glTF-Validator (tests/gltf/validate.mjs; npm gltf-validator, a devDependency of web/package.json that
+// scripts/setup.sh installs into web/node_modules with npm ci): no
 // errors (warnings and infos are listed in the output). The client's file is loaded and played with
 // three.js's GLTFLoader and AnimationMixer (tests/gltf/three_load.mjs: Draco decoded by draco3d, every
 // frame shown alone at its time). The Draco file is also held to the goal of issue 15: at least 10x
@@ -30,6 +31,7 @@ const proc::Binaries kBin{ESSGRAPH_SERVER_BIN, ESSGRAPH_CLIENT_BIN, ESSGRAPH_CLI
 const fs::path kExamples = ESSGRAPH_EXAMPLES_DIR;
 const fs::path kSeed = ESSGRAPH_GLB_SEED_GRAPH;
 const fs::path kValidator = ESSGRAPH_GLTF_VALIDATOR;
+const fs::path kNodeModules = ESSGRAPH_NODE_MODULES;
 // The same plan on both sides (a work budget, as the cross-process test uses).
 const std::string kRequest = " --path '" + (kExamples / "walk_then_run.json").string() + "' --budget-ms 10000";
 
@@ -62,6 +64,8 @@ std::vector<json> Validate(const std::vector<fs::path>& files, const fs::path& l
   std::string cmd = ESSGRAPH_NODE_BIN;
   cmd += ' ';
   cmd += Quote(kValidator);
+  cmd += ' ';
+  cmd += Quote(kNodeModules);
   for (const fs::path& f : files) {
     cmd += ' ';
     cmd += Quote(f);
@@ -108,8 +112,9 @@ void ExpectValid(const json& report, std::uint32_t frames) {
 TEST(GlbExport, DemoClipFromBothToolsPassesTheKhronosValidatorAndIsTenTimesSmallerThanObj) {
   ASSERT_TRUE(fs::exists(kSeed)) << "the build_builtin_graph fixture did not run: " << kSeed;
   for (const char* package : {"gltf-validator", "three", "draco3d"})
-    ASSERT_TRUE(fs::exists(kValidator.parent_path() / "node_modules" / package / "package.json"))
-        << "the npm package " << package << " is not installed: run scripts/npm_setup.sh (scripts/test.sh does)";
+    ASSERT_TRUE(fs::exists(kNodeModules / package / "package.json"))
+        << "the npm package " << package << " is not in " << kNodeModules
+        << ": run scripts/setup.sh (npm ci of web/package-lock.json; scripts/test.sh runs it)";
   const fs::path dir = FreshDir("demo");
   const fs::path log = dir / "commands.log";
   proc::SeedCache(kBin, dir / "cache", kSeed, log);
@@ -161,8 +166,8 @@ TEST(GlbExport, DemoClipFromBothToolsPassesTheKhronosValidatorAndIsTenTimesSmall
 
   // three.js, as a page loads it.
   std::string cmd = ESSGRAPH_NODE_BIN;
-  for (const std::string& arg : {Quote(kValidator.parent_path() / "three_load.mjs"), Quote(streamed / "clip.glb"),
-                                 std::to_string(frames), rs["fps"].dump()}) {
+  for (const std::string& arg : {Quote(kValidator.parent_path() / "three_load.mjs"), Quote(kNodeModules),
+                                 Quote(streamed / "clip.glb"), std::to_string(frames), rs["fps"].dump()}) {
     cmd += ' ';
     cmd += arg;
   }

@@ -1,16 +1,25 @@
-// Loads a clip.glb with three.js's GLTFLoader, as a page does (npm three and Google's draco3d, pinned in
-// package-lock.json, installed by scripts/npm_setup.sh), then plays its animation with an AnimationMixer.
-// `node three_load.mjs FILE FRAMES FPS` prints one JSON line and exits 1 if anything is wrong:
+// Loads a clip.glb with three.js's GLTFLoader, as a page does (the preview page's npm three and Google's
+// draco3d, pinned by web/package-lock.json, installed into web/node_modules by scripts/setup.sh), then plays
+// its animation with an AnimationMixer. `node three_load.mjs NODE_MODULES FILE FRAMES FPS` (NODE_MODULES:
+// that folder) prints one JSON line and exits 1 if anything is wrong:
 // - the scene is the node "clip" with FRAMES child meshes, each with an index, positions and normals
 //   decoded by draco3d (through a DRACOLoader whose decoding runs in this process: a browser's runs in
 //   workers, which Node does not have) or read plain, every position inside its accessor's bounds;
 // - one animation of FRAMES tracks lasting FRAMES / FPS seconds; at the middle of every frame's time
 //   exactly that frame's node has a non-zero scale.
 import { readFile } from "node:fs/promises";
-import * as THREE from "three";
-import { DRACOLoader } from "three/addons/loaders/DRACOLoader.js";
-import { GLTFLoader } from "three/addons/loaders/GLTFLoader.js";
-import draco3d from "draco3d";
+import { createRequire } from "node:module";
+import path from "node:path";
+import { pathToFileURL } from "node:url";
+
+const [nodeModules, file, framesArg, fpsArg] = process.argv.slice(2);
+const from = (p) => import(pathToFileURL(path.join(path.resolve(nodeModules), p)).href);
+// The files three's package.json exports for "three" and "three/addons/..." (the addons import "three"
+// themselves and get this same module).
+const THREE = await from("three/build/three.module.js");
+const { DRACOLoader } = await from("three/examples/jsm/loaders/DRACOLoader.js");
+const { GLTFLoader } = await from("three/examples/jsm/loaders/GLTFLoader.js");
+const draco3d = createRequire(path.join(path.resolve(nodeModules), "index.js"))("draco3d");
 
 class InProcessDracoLoader extends DRACOLoader {
   constructor(draco) {
@@ -56,7 +65,6 @@ class InProcessDracoLoader extends DRACOLoader {
   }
 }
 
-const [file, framesArg, fpsArg] = process.argv.slice(2);
 const frames = Number(framesArg), fps = Number(fpsArg);
 const problems = [];
 const check = (ok, what) => {
