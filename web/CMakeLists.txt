@@ -18,6 +18,10 @@ set(_files
   ${_nm}/three/build/three.module.js|vendor/three.module.js
   ${_nm}/three/examples/jsm/controls/OrbitControls.js|vendor/addons/controls/OrbitControls.js
   ${_nm}/three/examples/jsm/loaders/GLTFLoader.js|vendor/addons/loaders/GLTFLoader.js
+  ${_nm}/three/examples/jsm/loaders/DRACOLoader.js|vendor/addons/loaders/DRACOLoader.js
+  # three's DRACOLoader runs Google's Draco decoder in workers from these (the glTF build of the decoder).
+  ${_nm}/three/examples/jsm/libs/draco/gltf/draco_wasm_wrapper.js|vendor/draco-gltf/draco_wasm_wrapper.js
+  ${_nm}/three/examples/jsm/libs/draco/gltf/draco_decoder.wasm|vendor/draco-gltf/draco_decoder.wasm
   ${_nm}/three/examples/jsm/utils/BufferGeometryUtils.js|vendor/addons/utils/BufferGeometryUtils.js
   ${_nm}/three/examples/jsm/libs/meshopt_decoder.module.js|vendor/addons/libs/meshopt_decoder.module.js
   ${_nm}/protobufjs/dist/protobuf.min.js|vendor/protobuf.min.js

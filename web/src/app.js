@@ -4,6 +4,7 @@
 import * as THREE from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
+import { DRACOLoader } from 'three/addons/loaders/DRACOLoader.js';
 import { MeshoptDecoder } from 'three/addons/libs/meshopt_decoder.module.js';
 import { call } from './grpcweb.js';
 import { FrameDecoder } from './frames.js';
@@ -255,7 +256,9 @@ function overlay() {
 
 // --- .glb clips (essgraph-client synth --format glb) ----------------------------------------------
 async function openGlb(buffer) {
-  const loader = new GLTFLoader().setMeshoptDecoder(MeshoptDecoder);
+  // clip.glb holds one Draco-compressed mesh per frame (KHR_draco_mesh_compression), shown in turn.
+  const loader = new GLTFLoader().setDRACOLoader(new DRACOLoader().setDecoderPath('./vendor/draco-gltf/'))
+                                 .setMeshoptDecoder(MeshoptDecoder);
   const gltf = await loader.parseAsync(buffer, './');
   if (glb) scene.remove(glb.root);
   const root = gltf.scene;
@@ -300,7 +303,7 @@ async function init() {
   $('go').addEventListener('click', go);
   $('glb').addEventListener('change', async () => {
     const f = $('glb').files[0];
-    if (f) openGlb(await f.arrayBuffer()).catch(showError);
+    if (f) state.glbInfo = await openGlb(await f.arrayBuffer()).catch((e) => { showError(e); return null; });
   });
   $('clear').addEventListener('click', () => { state.path = []; state.labels = []; drawPath(); });
   $('play').addEventListener('click', () => {

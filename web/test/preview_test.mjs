@@ -40,6 +40,11 @@ if (args.client) {
   fs.rmSync(args.expected, { recursive: true, force: true });
   execFileSync(args.client, ['--server', args.server, 'synth', '--dataset', 'builtin', '--path', file, '--out', args.expected],
                { stdio: ['ignore', 'ignore', 'inherit'] });
+  const glbDir = path.join(out, 'cpp-client-glb');
+  fs.rmSync(glbDir, { recursive: true, force: true });
+  execFileSync(args.client, ['--server', args.server, 'synth', '--dataset', 'builtin', '--path', file, '--out', glbDir,
+                             '--format', 'glb'], { stdio: ['ignore', 'ignore', 'inherit'] });
+  args.glb = path.join(glbDir, 'clip.glb');
 }
 const browser = await chromium.launch({
   executablePath: args.chromium ?? '/usr/bin/chromium',
@@ -98,6 +103,15 @@ try {
     summary.max_position_difference_m = worst;
     check(compared === 3 && worst <= bound,
           `positions equal the C++ client's within the grid step (max ${worst.toExponential(2)} m, bound ${bound.toExponential(2)} m)`);
+  }
+  if (args.glb) {  // the same clip as a .glb file, opened in the page as a user would (the file picker)
+    await page.setInputFiles('#glb', args.glb);
+    await page.waitForFunction(() => window.essgraph.state.glbInfo || window.essgraph.state.error, null, { timeout: 60000 });
+    const g = await page.evaluate(() => window.essgraph.state.glbInfo);
+    check(g && g.meshes === s.frames && g.animations === 1 && Math.abs(g.duration - s.frames / s.fps) < 1e-3,
+          `the .glb opens in the page: ${JSON.stringify(g)} (${s.frames} frames at ${s.fps} fps)`);
+    await page.waitForTimeout(500);
+    await page.screenshot({ path: path.join(out, 'preview-glb.png') });
   }
   summary.console_errors = errors;
   check(errors.length === 0, `no console error (${errors.join(' | ')})`);
