@@ -2,11 +2,16 @@
 # Installs every Debian package essgraph needs (scripts/packages.txt) and the npm packages of web/
 # (web/package-lock.json). Idempotent: packages already
 # present are left alone, and nothing is downloaded when all are installed.
+# With arguments, installs those packages instead, the same way (scripts/image.sh: podman runc mmdebstrap).
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
-lists=("$here/packages.txt")
-[ -f "$here/packages-browser.txt" ] && lists+=("$here/packages-browser.txt")  # not in the image's build
-mapfile -t pkgs < <(cat "${lists[@]}" | grep -vE '^\s*(#|$)')
+if [ $# -gt 0 ]; then
+  pkgs=("$@")
+else
+  lists=("$here/packages.txt")
+  [ -f "$here/packages-browser.txt" ] && lists+=("$here/packages-browser.txt")  # not in the image's build
+  mapfile -t pkgs < <(cat "${lists[@]}" | grep -vE '^\s*(#|$)')
+fi
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
@@ -25,6 +30,7 @@ fi
 
 # The browser side (web/): Node.js and npm from Debian unless the machine has them, then exactly the
 # versions of web/package-lock.json (npm ci), again only when the lockfile changed since the last install.
+[ $# -gt 0 ] && exit 0  # a given list only
 web="$here/../web"
 [ -f "$web/package-lock.json" ] || exit 0  # the image's build copies only this script and packages.txt first
 if ! command -v npm >/dev/null 2>&1; then

@@ -222,6 +222,15 @@ add_test(NAME load_full_scale
                  ${PROJECT_SOURCE_DIR}/scripts/load_test.sh)
 set_tests_properties(load_full_scale PROPERTIES LABELS "long;load" TIMEOUT 3600 RUN_SERIAL TRUE)
 
+# The image run as a container with podman (long: builds localhost/essgraph:0.1.0 through scripts/image.sh
+# when it is missing, tens of minutes; then a few minutes): HEALTHCHECK healthy, a clip through the
+# published port, the metrics endpoint, SIGTERM draining two streams. Skipped (77) without podman.
+add_test(NAME container_run
+         COMMAND ${ESSGRAPH_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/deploy/container_test.py --repo ${CMAKE_SOURCE_DIR}
+                 --build-dir ${CMAKE_BINARY_DIR} --client $<TARGET_FILE:essgraph-client>
+                 --load $<TARGET_FILE:essgraph-load>)
+set_tests_properties(container_run PROPERTIES LABELS "long;deploy" SKIP_RETURN_CODE 77 TIMEOUT 7200 RUN_SERIAL TRUE)
+
 # Every tracked C++ source matches .clang-format (scripts/format.sh rewrites them; --check only reads).
 # The preview page in headless Chromium (tests/web/preview_test.sh, web/test/preview_test.mjs).
 if(ESSGRAPH_BUILD_WEB)
