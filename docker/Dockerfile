@@ -20,11 +20,11 @@ RUN /src/scripts/setup.sh && rm -rf /var/lib/apt/lists/*
 COPY . /src
 # The binaries the image carries, by CMake target name.
 ARG ESSGRAPH_TARGETS="essgraph-server essgraph-client essgraph-load essgraph"
-# Release with the project's CMake (the same configure as scripts/build.sh; tests and benchmarks are not
+# Release with the project's CMake (the same configure as scripts/build.sh; tests, benchmarks and the preview page are not
 # part of the image). ccache (from packages.txt) keeps its cache in a BuildKit cache mount.
 RUN --mount=type=cache,target=/root/.cache/ccache \
     cmake -S /src -B /build -G Ninja -DCMAKE_BUILD_TYPE=Release \
-          -DESSGRAPH_BUILD_TESTS=OFF -DESSGRAPH_BUILD_BENCH=OFF \
+          -DESSGRAPH_BUILD_TESTS=OFF -DESSGRAPH_BUILD_BENCH=OFF -DESSGRAPH_BUILD_WEB=OFF \
  && cmake --build /build --target ${ESSGRAPH_TARGETS} \
  && mkdir -p /out/bin \
  && for t in ${ESSGRAPH_TARGETS}; do \
