@@ -188,7 +188,9 @@ target_compile_definitions(essgraph_glb_e2e_tests PRIVATE ${ESSGRAPH_PROCESS_TES
 add_dependencies(essgraph_glb_e2e_tests essgraph-server essgraph-client essgraph)
 # One test, added whole so that it carries two labels (ctest -L gltf runs it alone).
 add_test(NAME glb_export COMMAND essgraph_glb_e2e_tests)
-set_tests_properties(glb_export PROPERTIES FIXTURES_REQUIRED shared_data LABELS "e2e;gltf")
+# RUN_SERIAL: a server, the client and Node at once; alongside the tests that load the machine on
+# purpose (LiveStreamTest's busy-machine determinism) it would push their searches to the backstop.
+set_tests_properties(glb_export PROPERTIES FIXTURES_REQUIRED shared_data LABELS "e2e;gltf" RUN_SERIAL TRUE)
 
 # Container image and Kubernetes deployment (docker/, deploy/; issue 7): what can be checked without a
 # container engine or a cluster (tests/deploy/check_deploy.py, Python 3 + PyYAML from packages.txt).
@@ -237,7 +239,8 @@ if(ESSGRAPH_BUILD_WEB)
   add_test(NAME web_preview
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/web/preview_test.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR}
                    ${ESSGRAPH_TEST_DATA_DIR}/builtin_default.esg ${ESSGRAPH_TEST_DATA_DIR}/web-preview)
-  set_tests_properties(web_preview PROPERTIES LABELS web FIXTURES_REQUIRED shared_data TIMEOUT 600)
+  # RUN_SERIAL: Chromium's software GL takes both cores (see glb_export).
+  set_tests_properties(web_preview PROPERTIES LABELS web FIXTURES_REQUIRED shared_data TIMEOUT 600 RUN_SERIAL TRUE)
 endif()
 
 add_test(NAME format_check COMMAND ${PROJECT_SOURCE_DIR}/scripts/format.sh --check)
