@@ -19,7 +19,7 @@ const $ = (id) => document.getElementById(id);
 const state = {
   datasets: [], dataset: null,
   path: [], labels: [],              // waypoints [x, z]; labels[i]: behaviour of the stretch ending at point i
-  header: null, frames: [], bytes: 0, trajectory: [], planned: 0, complete: false, figures: {},
+  header: null, raw: [], frames: [], bytes: 0, trajectory: [], planned: 0, complete: false, figures: {},
   shown: -1, playing: true, playStart: 0, dropped: 0, lastShownAt: 0,
   goAt: 0, ttffMs: null, shownTimes: [], status: 'idle', error: null, abort: null,
 };
@@ -120,7 +120,7 @@ function addWaypoint(x, z, label = '') {
 
 // --- the stream ----------------------------------------------------------------------------------
 function resetStream() {
-  Object.assign(state, { header: null, frames: [], bytes: 0, trajectory: [], planned: 0, complete: false,
+  Object.assign(state, { header: null, raw: [], frames: [], bytes: 0, trajectory: [], planned: 0, complete: false,
                          figures: {}, shown: -1, dropped: 0, ttffMs: null, shownTimes: [], error: null });
   $('error').textContent = '';
   if (glb) {
@@ -161,12 +161,25 @@ function onUpdate(u) {
   linePoints(followedLine, state.trajectory, 0.03);
 }
 
+// Frames are decoded when they are needed, not as they arrive: a stream delivers frames far faster than
+// 30 fps, and decoding each on arrival would hold the main thread for the whole burst, so the first frame
+// would be drawn late and playback would stutter. tick() decodes what it shows plus a few milliseconds'
+// worth ahead.
 function onFrame(f) {
-  state.frames.push(state.decoder.decode(f));
+  state.raw.push(f);
   state.bytes += f.draco.length;
-  if (state.frames.length === 1) {
+  if (state.raw.length === 1) {
     state.playStart = performance.now();
     state.firstFrameMs = state.playStart - state.goAt;
+  }
+}
+
+/// Decodes received frames in order up to index i (the grid's deltas need their predecessors).
+function decodeUpTo(i) {
+  while (state.frames.length <= i && state.frames.length < state.raw.length) {
+    const k = state.frames.length;
+    state.frames.push(state.decoder.decode(state.raw[k]));
+    state.raw[k] = null;  // the decoded positions replace the message
   }
 }
 
@@ -197,6 +210,7 @@ async function go() {
 
 // --- playback ------------------------------------------------------------------------------------
 function show(i) {
+  decodeUpTo(i);
   const pos = mesh.geometry.attributes.position;
   pos.array.set(state.frames[i]);
   pos.needsUpdate = true;
@@ -216,7 +230,7 @@ function show(i) {
 
 function tick() {
   requestAnimationFrame(tick);
-  const n = state.frames.length;
+  const n = state.raw.length;
   if (mesh && n > 0) {
     let i = state.shown;
     if (state.playing) {
@@ -224,7 +238,12 @@ function tick() {
       i = Math.min(n - 1, Math.floor(((performance.now() - state.playStart) * fps) / 1000));
       if (i < state.shown) i = state.shown;  // frames not here yet: hold the last one
     }
-    if (i !== state.shown) show(i);
+    if (i !== state.shown) {
+      decodeUpTo(i);
+      show(i);
+    }
+    const until = performance.now() + 4;  // decode ahead, a few milliseconds per tick
+    while (state.frames.length < n && performance.now() < until) decodeUpTo(state.frames.length);
     $('scrub').max = String(n - 1);
     if (state.playing) $('scrub').value = String(state.shown);
   }
@@ -242,7 +261,7 @@ function overlay() {
   const t = performance.now();
   while (state.shownTimes.length && state.shownTimes[0] < t - 1000) state.shownTimes.shift();
   const f = state.figures || {};
-  const n = state.frames.length;
+  const n = state.raw.length;
   $('overlay').textContent = [
     `status          ${state.status}`,
     `first frame     ${state.ttffMs === null ? '-' : state.ttffMs.toFixed(0) + ' ms'}`,
@@ -314,7 +333,7 @@ async function init() {
   $('scrub').addEventListener('input', () => {
     state.playing = false;
     $('play').textContent = 'play';
-    if (state.frames.length) show(Number($('scrub').value));
+    if (state.raw.length) show(Number($("scrub").value));
   });
   requestAnimationFrame(tick);
 }
@@ -345,9 +364,12 @@ window.essgraph = {
   /// Opens a .glb clip (bytes) in the scene and plays its animations; what it holds.
   openGlb,
   /// World positions of received frame i, as a plain array.
-  positions: (i) => Array.from(state.frames[i] ?? []),
+  positions: (i) => {
+    decodeUpTo(i);
+    return Array.from(state.frames[i] ?? []);
+  },
   summary: () => ({
-    status: state.status, error: state.error, frames: state.frames.length, planned: state.planned,
+    status: state.status, error: state.error, frames: state.raw.length, planned: state.planned,
     complete: state.complete, ttffMs: state.ttffMs, bytes: state.bytes, dropped: state.dropped,
     shown: state.shown, fps: state.header?.fps, pathErrorMeanM: state.figures?.pathErrorMeanM,
     headerMs: state.headerMs, firstFrameMs: state.firstFrameMs, renderMs: state.renderMs,
