@@ -12,6 +12,7 @@ endif()
 
 option(ESSGRAPH_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(ESSGRAPH_BUILD_BENCH "Build the Google Benchmark suites" ON)
+option(ESSGRAPH_BUILD_WEB "The preview page and essgraph-web (needs web/node_modules: scripts/setup.sh runs npm ci)" ON)
 option(ESSGRAPH_WERROR "Treat the project's warnings as errors (CI turns this on)" OFF)
 # The sanitizer tree (scripts/build_san.sh, build-san/): clang 14, every target compiled with ASan + UBSan
 # (fatal: a report fails the run) and libFuzzer's coverage instrumentation, so that one compile of core
@@ -63,8 +64,12 @@ add_subdirectory(proto)
 add_subdirectory(cli)
 if(NOT ESSGRAPH_SANITIZE)
   add_subdirectory(server)
-  add_subdirectory(client)
+  if(ESSGRAPH_BUILD_WEB)
+    add_subdirectory(web)  # before client/: essgraph-web serves what web/ copies (ESSGRAPH_WEB_OUT)
+  endif()
 endif()
+# client/ in the sanitizer tree: essgraph_glb only (the glTF writer the offline essgraph links).
+add_subdirectory(client)
 
 if(ESSGRAPH_BUILD_TESTS)
   enable_testing()

@@ -125,6 +125,15 @@ essgraph_gtests(essgraph_codec_tests SHARDS 1
   PROPERTIES
     LABELS codec)
 
+# The glTF writer (client/glb_writer.h) alone, on tiny meshes read back with tinygltf: linked as
+# the clients link it, never core.
+add_executable(essgraph_glb_tests glb/glb_writer_test.cpp)
+target_link_libraries(essgraph_glb_tests PRIVATE essgraph_glb GTest::gtest GTest::gtest_main
+                      essgraph_warnings)
+essgraph_gtests(essgraph_glb_tests SHARDS 1
+  PROPERTIES
+    LABELS unit)
+
 # gcc and clang compute the same (tests/compilers/compare_compilers.py): the built-in character, its graph
 # and a plan made by the main tree's essgraph (gcc, ESSGRAPH_GCC_BUILD) and by this tree's (clang), compared
 # bit for bit. Skipped when the main tree has no essgraph.
@@ -167,19 +176,28 @@ add_executable(essgraph_e2e_tests
   e2e/cache_test.cpp
   e2e/drive_client_test.cpp
   e2e/live_stream_test.cpp
+  e2e/metrics_test.cpp
   e2e/process_test.cpp
   e2e/reflection_test.cpp
+  e2e/security_test.cpp
   e2e/shutdown_test.cpp
   e2e/slow_reader_test.cpp
   e2e/wire_golden_test.cpp)
-target_link_libraries(essgraph_e2e_tests PRIVATE essgraph::server essgraph::codec essgraph_client_health GTest::gmock GTest::gtest
+target_link_libraries(essgraph_e2e_tests PRIVATE essgraph::server essgraph::codec essgraph_client_health essgraph_client_common GTest::gmock GTest::gtest
                       GTest::gtest_main nlohmann_json::nlohmann_json)
 target_include_directories(essgraph_e2e_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/common)
 target_compile_definitions(essgraph_e2e_tests PRIVATE ${ESSGRAPH_PROCESS_TEST_DEFINITIONS}
   ESSGRAPH_E2E_CACHE_DIR="${ESSGRAPH_TEST_DATA_DIR}/server-cache"
   ESSGRAPH_E2E_WORK_DIR="${ESSGRAPH_TEST_DATA_DIR}/e2e-process"
-  ESSGRAPH_E2E_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/e2e/golden")
-add_dependencies(essgraph_e2e_tests essgraph-server essgraph-client essgraph)
+  ESSGRAPH_E2E_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/e2e/golden"
+  ESSGRAPH_TEST_CERT_DIR="${CMAKE_CURRENT_BINARY_DIR}/certs")
+# Throwaway certificates for the TLS tests (a CA, a server certificate for localhost, client certificates).
+add_custom_command(OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/certs/server.pem
+                   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/e2e/make_test_certs.sh ${CMAKE_CURRENT_BINARY_DIR}/certs
+                   DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/e2e/make_test_certs.sh
+                   COMMENT "test certificates (openssl)")
+add_custom_target(essgraph_test_certs DEPENDS ${CMAKE_CURRENT_BINARY_DIR}/certs/server.pem)
+add_dependencies(essgraph_e2e_tests essgraph-server essgraph-client essgraph essgraph_test_certs)
 gtest_discover_tests(essgraph_e2e_tests
   DISCOVERY_MODE PRE_TEST
   PROPERTIES
@@ -213,6 +231,32 @@ gtest_discover_tests(essgraph_client_tests
   PROPERTIES
     LABELS unit)
 
+# glTF export end to end (issue 15): the demo clip as clip.glb from essgraph-client (against an
+# essgraph-server subprocess) and from essgraph synth, through the Khronos glTF-Validator and three.js's
+# GLTFLoader: Node.js runs tests/gltf/validate.mjs and three_load.mjs with the npm packages gltf-validator,
+# three and draco3d of web/package-lock.json (installed into web/node_modules by scripts/setup.sh with
+# npm ci, as for the preview page). Nothing is fetched while the test runs.
+find_program(ESSGRAPH_NODE node)
+if(NOT ESSGRAPH_NODE)
+  set(ESSGRAPH_NODE node)  # fails visibly in the test: scripts/setup.sh installs Node.js and npm when missing
+endif()
+add_executable(essgraph_glb_e2e_tests e2e/glb_export_test.cpp)
+target_link_libraries(essgraph_glb_e2e_tests PRIVATE GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json
+                      essgraph_warnings)
+target_include_directories(essgraph_glb_e2e_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/common)
+target_compile_definitions(essgraph_glb_e2e_tests PRIVATE ${ESSGRAPH_PROCESS_TEST_DEFINITIONS}
+  ESSGRAPH_NODE_BIN="${ESSGRAPH_NODE}"
+  ESSGRAPH_GLTF_VALIDATOR="${CMAKE_CURRENT_SOURCE_DIR}/gltf/validate.mjs"
+  ESSGRAPH_NODE_MODULES="${PROJECT_SOURCE_DIR}/web/node_modules"
+  ESSGRAPH_GLB_WORK_DIR="${ESSGRAPH_TEST_DATA_DIR}/glb-export"
+  ESSGRAPH_GLB_SEED_GRAPH="${ESSGRAPH_TEST_DATA_DIR}/builtin_default.esg")
+add_dependencies(essgraph_glb_e2e_tests essgraph-server essgraph-client essgraph)
+# One test, added whole so that it carries two labels (ctest -L gltf runs it alone).
+add_test(NAME glb_export COMMAND essgraph_glb_e2e_tests)
+# RUN_SERIAL: a server, the client and Node at once; alongside the tests that load the machine on
+# purpose (LiveStreamTest's busy-machine determinism) it would push their searches to the backstop.
+set_tests_properties(glb_export PROPERTIES FIXTURES_REQUIRED shared_data LABELS "e2e;gltf" RUN_SERIAL TRUE)
+
 # Container image and Kubernetes deployment (docker/, deploy/; issue 7): what can be checked without a
 # container engine or a cluster (tests/deploy/check_deploy.py, Python 3 + PyYAML from packages.txt).
 # A part that cannot run here (no kubectl; no jq) exits 77 and is reported skipped, with the reason.
@@ -241,6 +285,24 @@ add_test(NAME load_full_scale
                  ${PROJECT_SOURCE_DIR}/scripts/load_test.sh)
 set_tests_properties(load_full_scale PROPERTIES LABELS "long;load" TIMEOUT 3600 RUN_SERIAL TRUE)
 
+# The image run as a container with podman (long: builds localhost/essgraph:0.1.0 through scripts/image.sh
+# when it is missing, tens of minutes; then a few minutes): HEALTHCHECK healthy, a clip through the
+# published port, the metrics endpoint, SIGTERM draining two streams. Skipped (77) without podman.
+add_test(NAME container_run
+         COMMAND ${ESSGRAPH_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/deploy/container_test.py --repo ${CMAKE_SOURCE_DIR}
+                 --build-dir ${CMAKE_BINARY_DIR} --client $<TARGET_FILE:essgraph-client>
+                 --load $<TARGET_FILE:essgraph-load>)
+set_tests_properties(container_run PROPERTIES LABELS "long;deploy" SKIP_RETURN_CODE 77 TIMEOUT 7200 RUN_SERIAL TRUE)
+
 # Every tracked C++ source matches .clang-format (scripts/format.sh rewrites them; --check only reads).
+# The preview page in headless Chromium (tests/web/preview_test.sh, web/test/preview_test.mjs).
+if(ESSGRAPH_BUILD_WEB)
+  add_test(NAME web_preview
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/web/preview_test.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR}
+                   ${ESSGRAPH_TEST_DATA_DIR}/builtin_default.esg ${ESSGRAPH_TEST_DATA_DIR}/web-preview)
+  # RUN_SERIAL: Chromium's software GL takes both cores (see glb_export).
+  set_tests_properties(web_preview PROPERTIES LABELS web FIXTURES_REQUIRED shared_data TIMEOUT 600 RUN_SERIAL TRUE)
+endif()
+
 add_test(NAME format_check COMMAND ${PROJECT_SOURCE_DIR}/scripts/format.sh --check)
 set_tests_properties(format_check PROPERTIES LABELS format)

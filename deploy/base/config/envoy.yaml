@@ -17,6 +17,16 @@ admin:
   address:
     socket_address: { address: 127.0.0.1, port_value: 9901 }
 
+# The cap on client connections: gRPC 1.51 (the servers' library) has no per-server connection limit,
+# so the router holds it. Past 10,000 open downstream connections Envoy accepts and closes new ones at
+# once; existing connections and their streams go on.
+overload_manager:
+  resource_monitors:
+    - name: envoy.resource_monitors.global_downstream_max_connections
+      typed_config:
+        "@type": type.googleapis.com/envoy.extensions.resource_monitors.downstream_connections.v3.DownstreamConnectionsConfig
+        max_active_downstream_connections: 10000
+
 static_resources:
   listeners:
     - name: grpc
@@ -33,6 +43,10 @@ static_resources:
                 # A stream whose client reads nothing for 5 minutes is reset (the server holds one
                 # frame per stream at most, but the admission slot is worth freeing).
                 stream_idle_timeout: 300s
+                # A client connection without a stream for 60 s is closed (GOAWAY), as the servers'
+                # --max-connection-idle does: idle clients hold no sockets.
+                common_http_protocol_options:
+                  idle_timeout: 60s
                 http2_protocol_options:
                   max_concurrent_streams: 1024
                 access_log:
@@ -44,10 +58,22 @@ static_resources:
                   virtual_hosts:
                     - name: essgraph
                       domains: ["*"]
+                      # Browsers (the preview page, web/) call from another origin: CORS for gRPC-Web.
+                      # Restrict allow_origin_string_match to the page's origin in production.
+                      typed_per_filter_config:
+                        envoy.filters.http.cors:
+                          "@type": type.googleapis.com/envoy.extensions.filters.http.cors.v3.CorsPolicy
+                          allow_origin_string_match:
+                            - safe_regex: { regex: ".*" }
+                          allow_methods: "POST, OPTIONS"
+                          allow_headers: "content-type, x-grpc-web, x-user-agent, grpc-timeout, authorization, x-essgraph-dataset"
+                          expose_headers: "grpc-status, grpc-message"
+                          max_age: "86400"
                       routes:
+                        # gRPC, and gRPC-Web from browsers (the grpc_web filter below turns it into
+                        # gRPC; no `grpc: {}` match, so that its CORS preflight and content type route too).
                         - match:
                             prefix: "/essgraph.v1.EssGraph/"
-                            grpc: {}
                           route:
                             cluster: essgraph
                             # Streams last as long as the client reads: no route timeout (the default
@@ -82,6 +108,14 @@ static_resources:
                       headers:
                         - name: ":path"
                           string_match: { exact: "/healthz" }
+                  # gRPC-Web (application/grpc-web+proto from browsers) to gRPC, the same protocol
+                  # essgraph-web speaks locally; then CORS for the page's origin.
+                  - name: envoy.filters.http.grpc_web
+                    typed_config:
+                      "@type": type.googleapis.com/envoy.extensions.filters.http.grpc_web.v3.GrpcWeb
+                  - name: envoy.filters.http.cors
+                    typed_config:
+                      "@type": type.googleapis.com/envoy.extensions.filters.http.cors.v3.Cors
                   - name: envoy.filters.http.router
                     typed_config:
                       "@type": type.googleapis.com/envoy.extensions.filters.http.router.v3.Router
