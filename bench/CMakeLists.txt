@@ -16,6 +16,7 @@ endif()
 # the same folder and reused by every run. Clips: (name prefix, file stem, labels, take numbers).
 set(_bandai_dir ${ESSGRAPH_SHARED_DATA}/mocap/bandai)
 set(_bandai_clips "")
+set(_bandai1000_clips "")
 foreach(group "walk|walk_normal|\"walk\"|1 2 3 4"
               "run|run_normal|\"run\"|1 2 3 4 5 6 7 8 9 10 11 12"
               "left|walk-turn-left_normal|\"walk\", \"turn_left\"|1 2 3 4"
@@ -36,13 +37,20 @@ foreach(group "walk|walk_normal|\"walk\"|1 2 3 4"
     else()
       set(k3 "0${k}")
     endif()
-    list(APPEND _bandai_clips
-         "    {\"name\": \"${prefix}${k2}\", \"bvh\": \"${_bandai_dir}/dataset-2_${stem}_${k3}.bvh\", \"labels\": [${labels}]}")
+    set(_clip "    {\"name\": \"${prefix}${k2}\", \"bvh\": \"${_bandai_dir}/dataset-2_${stem}_${k3}.bvh\", \"labels\": [${labels}]}")
+    list(APPEND _bandai_clips "${_clip}")
+    # bandai1000 (the precompute benchmark's 1,028 frames): walks 1-2, runs 1-4, one turn each way.
+    if("${prefix}${k2}" MATCHES "^(walk0[12]|run0[1-4]|left01|right01)$")
+      list(APPEND _bandai1000_clips "${_clip}")
+    endif()
   endforeach()
 endforeach()
 list(JOIN _bandai_clips ",\n" _bandai_clips)
+list(JOIN _bandai1000_clips ",\n" _bandai1000_clips)
 file(CONFIGURE OUTPUT ${CMAKE_BINARY_DIR}/testdata/bandai3000.json
      CONTENT "{\n  \"name\": \"bandai3000\",\n  \"units\": \"cm\",\n  \"fps\": 30,\n  \"template\": \"generated\",\n  \"clips\": [\n${_bandai_clips}\n  ]\n}\n")
+file(CONFIGURE OUTPUT ${CMAKE_BINARY_DIR}/testdata/bandai1000.json
+     CONTENT "{\n  \"name\": \"bandai1000\",\n  \"units\": \"cm\",\n  \"fps\": 30,\n  \"template\": \"generated\",\n  \"clips\": [\n${_bandai1000_clips}\n  ]\n}\n")
 # stream_codec_bench runs the server's SynthSession (essgraph::server) on docs/examples/walk_then_run.json.
 if(TARGET stream_codec_bench AND TARGET essgraph::server)
   target_link_libraries(stream_codec_bench PRIVATE essgraph::server essgraph::codec)

@@ -131,13 +131,40 @@ void BM_PoseFeatures(benchmark::State& state) {
   state.counters["bytes/frame"] = double(f.bytes());
 }
 
+// The batched kernel on a tile of 16 x 16 distinct frames (256 pairs per iteration, as the distance matrix
+// calls it). range(0): dataset; range(1): kernel (PoseKernel: 2 portable, 3 AVX2, 4 AVX-512).
+void BM_PoseKernelTile(benchmark::State& state) {
+  const Dataset* ds = Pick(int(state.range(0)));
+  if (!ds) return state.SkipWithError(kNoCrane);
+  const auto kernel = static_cast<PoseKernel>(state.range(1));
+  if (!PoseKernelAvailable(kernel)) return state.SkipWithError("this CPU does not have the instruction set");
+  const auto w = VertexAreaWeights(ds->topology, ds->frame(FrameId(0)));
+  const auto scales = KernelTriangleScales(ds->topology, ds->frame(FrameId(0)));
+  std::vector<KernelPoseFeatures> f(32);
+  std::vector<const KernelPoseFeatures*> rows, cols;
+  for (std::uint32_t i = 0; i < 32; ++i) {
+    ComputeKernelPoseFeaturesInto(ds->topology, ds->frame(FrameId(i * ds->num_frames() / 32)), w, scales, f[i]);
+    (i % 2 ? cols : rows).push_back(&f[i]);
+  }
+  std::vector<double> out(256);
+  for (auto _ : state) {
+    KernelPoseDistances(kernel, rows, cols, out);
+    benchmark::DoNotOptimize(out.data());
+  }
+  state.SetItemsProcessed(std::int64_t(state.iterations()) * 256 * ds->topology.num_triangles());
+  state.counters["pairs/s"] = benchmark::Counter(256.0 * double(state.iterations()), benchmark::Counter::kIsRate);
+  state.SetLabel(PoseKernelName(kernel));
+}
+
 // range(0): dataset (0 cylinder 200 frames, 1 crane 175 frames); range(1): threads; range(2): feature
-// budget in MB (0: the default, all features resident; small: the blocked mode).
+// budget in MB (0: the default, all features resident; small: the blocked mode); range(3): PoseKernel (0
+// auto: the widest the CPU runs; 1 scalar: the per-pair path, float features).
 void BM_DistanceMatrix(benchmark::State& state) {
   const Dataset* ds = Pick(int(state.range(0)));
   if (!ds) return state.SkipWithError(kNoCrane);
   DistanceMatrixOptions opt;
   opt.threads = unsigned(state.range(1));
+  opt.kernel = static_cast<PoseKernel>(state.range(3));
   if (state.range(2) > 0) opt.max_feature_bytes = std::size_t(state.range(2)) << 20;
   DistanceMatrixStats stats;
   for (auto _ : state) {
@@ -153,6 +180,7 @@ void BM_DistanceMatrix(benchmark::State& state) {
   state.counters["feature_MB"] = double(stats.feature_bytes) * 1e-6;
   state.counters["feature_s"] = stats.feature_seconds;
   state.counters["block"] = stats.block_frames;
+  state.SetLabel(PoseKernelName(stats.kernel));
 }
 
 }  // namespace
@@ -169,6 +197,11 @@ BENCHMARK(BM_PoseDistanceFast<float>)
     ->Arg(1)
     ->Unit(benchmark::kMicrosecond)
     ->MinTime(1.0);
+BENCHMARK(BM_PoseKernelTile)
+    ->ArgNames({"crane", "kernel"})
+    ->ArgsProduct({{0, 1}, {int(PoseKernel::kPortable), int(PoseKernel::kAvx2), int(PoseKernel::kAvx512)}})
+    ->Unit(benchmark::kMicrosecond)
+    ->MinTime(1.0);
 BENCHMARK(BM_PoseDistanceReference)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->MinTime(1.0);
 BENCHMARK(BM_PoseFeatures<double>)
     ->Name("BM_PoseFeatures/double")
@@ -183,11 +216,14 @@ BENCHMARK(BM_PoseFeatures<float>)
     ->Unit(benchmark::kMicrosecond)
     ->MinTime(0.5);
 BENCHMARK(BM_DistanceMatrix)
-    ->ArgNames({"crane", "threads", "budget_MB"})
-    ->Args({0, 1, 0})
-    ->Args({0, 2, 0})
-    ->Args({0, 2, 30})
-    ->Args({1, 2, 0})
+    ->ArgNames({"crane", "threads", "budget_MB", "kernel"})
+    ->Args({0, 1, 0, 1})
+    ->Args({0, 1, 0, 0})
+    ->Args({0, 2, 0, 1})
+    ->Args({0, 2, 0, 0})
+    ->Args({0, 2, 30, 0})
+    ->Args({1, 2, 0, 1})
+    ->Args({1, 2, 0, 0})
     ->Iterations(1)
     ->UseRealTime()
     ->Unit(benchmark::kSecond);

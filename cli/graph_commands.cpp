@@ -13,6 +13,7 @@
 #include "essgraph/graph/graph_file.h"
 #include "essgraph/graph/graph_load.h"
 #include "essgraph/graph/verify_graph.h"
+#include "essgraph/metric/pose_distance.h"
 #include "essgraph/util/file_util.h"
 
 namespace essgraph::cli {
@@ -227,6 +228,7 @@ void RegisterGraphCommands(CLI::App& app) {
       if (!loaded->write_status.ok()) return Fail(loaded->write_status);
       const BuiltGraph* g = &loaded->graph;
       PrintGraph(*g);
+      std::printf("  pose distances by the %s kernel\n", PoseKernelName(ResolvePoseKernel(PoseKernel::kAuto)));
       std::printf("wrote %s\n", out->c_str());
     });
   }

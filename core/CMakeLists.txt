@@ -36,6 +36,9 @@ add_library(essgraph_core STATIC
   src/data/builtin/idle.cpp
   src/data/builtin/builtin.cpp
   src/metric/pose_distance.cpp
+  src/metric/pose_kernel_portable.cpp
+  src/metric/pose_kernel_avx2.cpp
+  src/metric/pose_kernel_avx512.cpp
   src/metric/distance_matrix.cpp
   src/graph/transitions.cpp
   src/graph/essential_graph.cpp
@@ -91,5 +94,14 @@ if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   set_source_files_properties(src/synth/geodesic_kernel_portable.cpp PROPERTIES COMPILE_OPTIONS "${_kernel_flags}")
   if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
     set_source_files_properties(src/synth/geodesic_kernel_avx2.cpp PROPERTIES COMPILE_OPTIONS "${_kernel_flags};-mavx2;-mfma;-ffp-contract=fast")
+  endif()
+  # The batched pose-distance kernel (src/metric/pose_kernel.inc), compiled three times with the same
+  # flags as the geodesic kernel's but never contracted (core's -ffp-contract=off holds here too), so that
+  # the three compute the same bits (pose_kernel.h); the AVX-512 one prefers 512-bit vectors.
+  set_source_files_properties(src/metric/pose_kernel_portable.cpp PROPERTIES COMPILE_OPTIONS "${_kernel_flags}")
+  if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
+    set_source_files_properties(src/metric/pose_kernel_avx2.cpp PROPERTIES COMPILE_OPTIONS "${_kernel_flags};-mavx2;-mfma")
+    set_source_files_properties(src/metric/pose_kernel_avx512.cpp PROPERTIES COMPILE_OPTIONS
+      "${_kernel_flags};-mavx512f;-mavx512dq;-mavx512vl;-mavx512bw;-mfma;-mprefer-vector-width=512")
   endif()
 endif()

@@ -44,6 +44,7 @@ add_executable(essgraph_unit_tests
   unit/body_test.cpp
   unit/builtin_test.cpp
   unit/pose_distance_test.cpp
+  unit/pose_kernel_test.cpp
   unit/distance_matrix_test.cpp
   unit/essential_graph_test.cpp
   unit/verify_graph_test.cpp

@@ -100,6 +100,7 @@ TEST(DistanceMatrix, EqualsPairwisePoseDistance) {
     DistanceMatrixOptions opt;
     opt.weights = aw;
     opt.threads = 2;
+    opt.kernel = PoseKernel::kScalar;
     opt.compact_features = false;
     DistanceMatrixStats stats;
     auto m = ComputeDistanceMatrix(ds, opt, &stats);
@@ -110,7 +111,10 @@ TEST(DistanceMatrix, EqualsPairwisePoseDistance) {
     opt.compact_features = true;
     auto mc = ComputeDistanceMatrix(ds, opt);
     ASSERT_TRUE(mc.ok());
-    double worst = 0;
+    opt.kernel = PoseKernel::kAuto;  // the batched kernel
+    auto mk = ComputeDistanceMatrix(ds, opt);
+    ASSERT_TRUE(mk.ok());
+    double worst = 0, worst_kernel = 0;
     for (std::uint32_t i = 0; i < 12; ++i) {
       EXPECT_EQ((*m)(i, i), 0.0f);
       const FrameView fi = ds.frame(FrameId(i));
@@ -123,40 +127,52 @@ TEST(DistanceMatrix, EqualsPairwisePoseDistance) {
         EXPECT_EQ((*m)(i, j), (*m)(j, i));
         EXPECT_GT(d, 0);
         worst = std::max(worst, std::abs((*mc)(i, j) - d) / d);
+        worst_kernel = std::max(worst_kernel, std::abs((*mk)(i, j) - d) / d);
         EXPECT_NEAR(d, PoseDistanceReference(ds.topology, fi, fj, w), 1e-9 * d);
       }
     }
     EXPECT_LT(worst, 1e-5);
+    EXPECT_LT(worst_kernel, 1e-5);
   }
 }
 
 TEST(DistanceMatrix, SameResultWithOneAndTwoThreadsAndInBlockedMode) {
   const Dataset ds = CubeDataset(3, {13, 1, 9}, 2);
-  DistanceMatrixOptions opt;
-  opt.threads = 1;
-  auto m1 = ComputeDistanceMatrix(ds, opt);
-  opt.threads = 2;
-  auto m2 = ComputeDistanceMatrix(ds, opt);
-  opt.threads = 2;
-  opt.max_feature_bytes = 1;  // nothing fits: blocks of 1 frame
-  DistanceMatrixStats blocked1;
-  auto m3 = ComputeDistanceMatrix(ds, opt, &blocked1);
-  opt.max_feature_bytes = 6 * CompactPoseFeatures::BytesFor(ds.num_vertices(), ds.topology.num_triangles());
-  opt.threads = 1;  // blocks of min(6 / 2, 23 / 4) = 3 frames
-  DistanceMatrixStats blocked3;
-  auto m4 = ComputeDistanceMatrix(ds, opt, &blocked3);
-  ASSERT_TRUE(m1.ok() && m2.ok() && m3.ok() && m4.ok());
-  EXPECT_TRUE(blocked1.blocked);
-  EXPECT_EQ(blocked1.block_frames, 1u);
-  EXPECT_TRUE(blocked3.blocked);
-  EXPECT_EQ(blocked3.block_frames, 3u);
-  EXPECT_LE(blocked3.feature_bytes, opt.max_feature_bytes);
-  const auto p1 = m1->packed(), p2 = m2->packed(), p3 = m3->packed(), p4 = m4->packed();
-  ASSERT_EQ(p1.size(), DistanceMatrix::PackedSize(23));
-  EXPECT_TRUE(std::equal(p1.begin(), p1.end(), p2.begin()));
-  EXPECT_TRUE(std::equal(p1.begin(), p1.end(), p3.begin()));
-  EXPECT_TRUE(std::equal(p1.begin(), p1.end(), p4.begin()));
-  EXPECT_TRUE(std::all_of(p1.begin(), p1.end(), [](float d) { return d > 0 && std::isfinite(d); }));
+  for (PoseKernel kernel : {PoseKernel::kScalar, PoseKernel::kAuto}) {
+    SCOPED_TRACE(PoseKernelName(kernel));
+    const std::size_t per_frame = kernel == PoseKernel::kScalar
+                                      ? CompactPoseFeatures::BytesFor(ds.num_vertices(), ds.topology.num_triangles())
+                                      : KernelPoseFeatures::BytesFor(ds.num_vertices(), ds.topology.num_triangles());
+    DistanceMatrixOptions opt;
+    opt.kernel = kernel;
+    opt.threads = 1;
+    DistanceMatrixStats resident;
+    auto m1 = ComputeDistanceMatrix(ds, opt, &resident);
+    opt.threads = 2;
+    auto m2 = ComputeDistanceMatrix(ds, opt);
+    opt.threads = 2;
+    opt.max_feature_bytes = 1;  // nothing fits: blocks of 1 frame
+    DistanceMatrixStats blocked1;
+    auto m3 = ComputeDistanceMatrix(ds, opt, &blocked1);
+    opt.max_feature_bytes = 6 * per_frame;
+    opt.threads = 1;  // blocks of min(6 / 2, 23 / 4) = 3 frames
+    DistanceMatrixStats blocked3;
+    auto m4 = ComputeDistanceMatrix(ds, opt, &blocked3);
+    ASSERT_TRUE(m1.ok() && m2.ok() && m3.ok() && m4.ok());
+    EXPECT_FALSE(resident.blocked);
+    EXPECT_EQ(resident.block_frames, kernel == PoseKernel::kScalar ? 1u : 16u);
+    EXPECT_TRUE(blocked1.blocked);
+    EXPECT_EQ(blocked1.block_frames, 1u);
+    EXPECT_TRUE(blocked3.blocked);
+    EXPECT_EQ(blocked3.block_frames, 3u);
+    EXPECT_LE(blocked3.feature_bytes, opt.max_feature_bytes);
+    const auto p1 = m1->packed(), p2 = m2->packed(), p3 = m3->packed(), p4 = m4->packed();
+    ASSERT_EQ(p1.size(), DistanceMatrix::PackedSize(23));
+    EXPECT_TRUE(std::equal(p1.begin(), p1.end(), p2.begin()));
+    EXPECT_TRUE(std::equal(p1.begin(), p1.end(), p3.begin()));
+    EXPECT_TRUE(std::equal(p1.begin(), p1.end(), p4.begin()));
+    EXPECT_TRUE(std::all_of(p1.begin(), p1.end(), [](float d) { return d > 0 && std::isfinite(d); }));
+  }
 }
 
 TEST(DistanceMatrix, FloorMovedCopyOfAClipIsAtDistanceZero) {

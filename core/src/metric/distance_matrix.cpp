@@ -16,13 +16,69 @@ using Clock = std::chrono::steady_clock;
 
 double Seconds(Clock::time_point since) { return std::chrono::duration<double>(Clock::now() - since).count(); }
 
+/// The per-pair path (PoseKernel::kScalar): PoseDistance over BasicPoseFeatures, pair by pair.
 template <class Scalar>
+struct ScalarPairs {
+  using Features = BasicPoseFeatures<Scalar>;
+  static constexpr std::uint32_t kResidentBlock = 1;
+
+  void Features_(const Dataset& ds, const FrameView& frame, std::span<const double> weights, Features& out) const {
+    ComputePoseFeaturesInto(ds.topology, frame, weights, out);
+  }
+  /// d for rows [i0, i1) x cols [j0, j1), pairs i < j only; returns the number of pairs.
+  std::uint64_t Pairs(const Features* fa, std::uint32_t i0, std::uint32_t i1, const Features* fb, std::uint32_t j0,
+                      std::uint32_t j1, DistanceMatrix& out) const {
+    std::uint64_t count = 0;
+    for (std::uint32_t i = i0; i < i1; ++i)
+      for (std::uint32_t j = std::max(j0, i + 1); j < j1; ++j) {
+        out.set(i, j, static_cast<float>(PoseDistance(fa[i - i0], fb[j - j0])));
+        ++count;
+      }
+    return count;
+  }
+};
+
+/// The batched kernel (PoseKernel::kPortable, kAvx2, kAvx512): tiles of 16 x 16 frames.
+struct KernelPairs {
+  using Features = KernelPoseFeatures;
+  /// Resident features go in block rows of 16 frames, one tile of the kernel.
+  static constexpr std::uint32_t kResidentBlock = 16;
+
+  PoseKernel kernel = PoseKernel::kPortable;
+  std::vector<double> scales;
+
+  void Features_(const Dataset& ds, const FrameView& frame, std::span<const double> weights, Features& out) const {
+    ComputeKernelPoseFeaturesInto(ds.topology, frame, weights, scales, out);
+  }
+  std::uint64_t Pairs(const Features* fa, std::uint32_t i0, std::uint32_t i1, const Features* fb, std::uint32_t j0,
+                      std::uint32_t j1, DistanceMatrix& out) const {
+    if (i1 <= i0 || j1 <= j0) return 0;
+    thread_local std::vector<const Features*> rows, cols;
+    thread_local std::vector<double> d;
+    rows.clear();
+    cols.clear();
+    for (std::uint32_t i = i0; i < i1; ++i) rows.push_back(fa + (i - i0));
+    for (std::uint32_t j = j0; j < j1; ++j) cols.push_back(fb + (j - j0));
+    d.assign(rows.size() * cols.size(), 0.0);
+    KernelPoseDistances(kernel, rows, cols, d, /*upper=*/true, i0, j0);
+    std::uint64_t count = 0;
+    for (std::uint32_t i = i0; i < i1; ++i)
+      for (std::uint32_t j = std::max(j0, i + 1); j < j1; ++j) {
+        out.set(i, j, static_cast<float>(d[std::size_t(i - i0) * cols.size() + (j - j0)]));
+        ++count;
+      }
+    return count;
+  }
+};
+
+template <class Policy>
 class MatrixJob {
  public:
-  using Features = BasicPoseFeatures<Scalar>;
+  using Features = typename Policy::Features;
 
-  MatrixJob(const Dataset& ds, std::span<const double> weights, const DistanceMatrixOptions& opt, DistanceMatrix& out)
-      : ds_(ds), weights_(weights), opt_(opt), out_(out) {
+  MatrixJob(const Dataset& ds, std::span<const double> weights, const DistanceMatrixOptions& opt, Policy policy,
+            DistanceMatrix& out)
+      : ds_(ds), weights_(weights), opt_(opt), policy_(std::move(policy)), out_(out) {
     for (const Clip& c : ds.clips)
       for (std::uint32_t f = 0; f < c.num_frames; ++f) frames_.push_back(c.frame(f));
     n_ = static_cast<std::uint32_t>(frames_.size());
@@ -39,7 +95,7 @@ class MatrixJob {
     const std::size_t per_frame = Features::BytesFor(ds_.topology.num_vertices, ds_.topology.num_triangles());
     per_frame_ = per_frame;
     if (std::size_t(n_) * per_frame <= opt_.max_feature_bytes) {
-      block_ = 1;
+      block_ = std::max<std::uint32_t>(1, std::min(Policy::kResidentBlock, n_));
       resident_ = true;
     } else {
       const std::size_t by_budget = opt_.max_feature_bytes / (std::size_t(2) * std::max(1u, threads) * per_frame);
@@ -84,7 +140,7 @@ class MatrixJob {
       if (CheckCancel()) return;
       const std::uint32_t f = next_frame_.fetch_add(1, std::memory_order_relaxed);
       if (f >= n_) return;
-      ComputePoseFeaturesInto(ds_.topology, frames_[f], weights_, all_[f]);
+      policy_.Features_(ds_, frames_[f], weights_, all_[f]);
     }
   }
 
@@ -99,12 +155,7 @@ class MatrixJob {
         const Features* fb = bj == bi ? fa : Block(bj, scratch_b);
         const std::uint32_t i0 = bi * block_, i1 = std::min(n_, i0 + block_);
         const std::uint32_t j0 = bj * block_, j1 = std::min(n_, j0 + block_);
-        std::uint64_t count = 0;
-        for (std::uint32_t i = i0; i < i1; ++i)
-          for (std::uint32_t j = std::max(j0, i + 1); j < j1; ++j) {
-            out_.set(i, j, static_cast<float>(PoseDistance(fa[i - i0], fb[j - j0])));
-            ++count;
-          }
+        const std::uint64_t count = policy_.Pairs(fa, i0, i1, fb, j0, j1, out_);
         if (count) done_.fetch_add(count, std::memory_order_relaxed);
       }
     }
@@ -120,14 +171,14 @@ class MatrixJob {
     if (resident_) return all_.data() + std::size_t(b) * block_;
     const std::uint32_t f0 = b * block_, f1 = std::min(n_, f0 + block_);
     scratch.resize(block_);
-    for (std::uint32_t f = f0; f < f1; ++f)
-      ComputePoseFeaturesInto(ds_.topology, frames_[f], weights_, scratch[f - f0]);
+    for (std::uint32_t f = f0; f < f1; ++f) policy_.Features_(ds_, frames_[f], weights_, scratch[f - f0]);
     return scratch.data();
   }
 
   const Dataset& ds_;
   std::span<const double> weights_;
   const DistanceMatrixOptions& opt_;
+  Policy policy_;
   DistanceMatrix& out_;
   std::vector<FrameView> frames_;
   std::uint32_t n_ = 0;
@@ -141,8 +192,9 @@ class MatrixJob {
   std::atomic<bool> cancelled_{false}, out_of_memory_{false};
 };
 
-template <class Scalar>
-StatusOr<DistanceMatrix> Compute(const Dataset& ds, const DistanceMatrixOptions& opt, DistanceMatrixStats* stats) {
+template <class Policy>
+StatusOr<DistanceMatrix> Compute(const Dataset& ds, const DistanceMatrixOptions& opt, Policy policy,
+                                 DistanceMatrixStats* stats) {
   const Clock::time_point start = Clock::now();
   std::vector<double> weights;
   if (opt.weights == AlignmentWeights::kRestVertexArea) weights = VertexAreaWeights(ds.topology, ds.clips[0].frame(0));
@@ -154,7 +206,7 @@ StatusOr<DistanceMatrix> Compute(const Dataset& ds, const DistanceMatrixOptions&
                                   " frames (" + std::to_string(DistanceMatrix::PackedSize(ds.num_frames()) * 4) +
                                   " bytes)");
   }
-  MatrixJob<Scalar> job(ds, weights, opt, out);
+  MatrixJob<Policy> job(ds, weights, opt, std::move(policy), out);
   unsigned threads = WorkerCount(opt.threads, ds.num_frames());
   job.Plan(threads);
   threads =
@@ -205,7 +257,15 @@ StatusOr<DistanceMatrix> Compute(const Dataset& ds, const DistanceMatrixOptions&
 StatusOr<DistanceMatrix> ComputeDistanceMatrix(const Dataset& dataset, const DistanceMatrixOptions& options,
                                                DistanceMatrixStats* stats) {
   ESSGRAPH_RETURN_IF_ERROR(ValidateDataset(dataset).WithContext("distance matrix"));
-  return options.compact_features ? Compute<float>(dataset, options, stats) : Compute<double>(dataset, options, stats);
+  const PoseKernel kernel = ResolvePoseKernel(options.kernel);
+  if (stats) stats->kernel = kernel;
+  if (kernel == PoseKernel::kScalar)
+    return options.compact_features ? Compute(dataset, options, ScalarPairs<float>{}, stats)
+                                    : Compute(dataset, options, ScalarPairs<double>{}, stats);
+  KernelPairs policy;
+  policy.kernel = kernel;
+  policy.scales = KernelTriangleScales(dataset.topology, dataset.clips[0].frame(0));
+  return Compute(dataset, options, std::move(policy), stats);
 }
 
 }  // namespace essgraph

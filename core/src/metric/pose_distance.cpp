@@ -6,7 +6,10 @@
 #include <algorithm>
 #include <cassert>
 #include <cmath>
+#include <cstdlib>
+#include <cstring>
 
+#include "metric/pose_kernel.h"
 #include "util/cephes_math.h"
 #include "util/frame_math.h"
 
@@ -267,6 +270,167 @@ template double PoseDistanceAtYaw<double>(const BasicPoseFeatures<double>&, cons
 template double PoseDistanceAtYaw<float>(const BasicPoseFeatures<float>&, const BasicPoseFeatures<float>&, double);
 template double PoseDistance<double>(const BasicPoseFeatures<double>&, const BasicPoseFeatures<double>&);
 template double PoseDistance<float>(const BasicPoseFeatures<float>&, const BasicPoseFeatures<float>&);
+
+// ---- The batched kernel ----
+
+namespace {
+
+bool CpuHas(PoseKernel kernel) {
+#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
+  static const bool avx2 = __builtin_cpu_supports("avx2") && pose_kernel::Avx2Compiled();
+  static const bool avx512 = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
+                             __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512bw") &&
+                             pose_kernel::Avx512Compiled();
+  if (kernel == PoseKernel::kAvx2) return avx2;
+  if (kernel == PoseKernel::kAvx512) return avx512;
+#endif
+  return kernel != PoseKernel::kAvx2 && kernel != PoseKernel::kAvx512;
+}
+
+PoseKernel KernelFromEnvironment() {
+  static const PoseKernel k = [] {
+    const char* v = std::getenv("ESSGRAPH_POSE_KERNEL");
+    if (v == nullptr) return PoseKernel::kAuto;
+    for (PoseKernel c : {PoseKernel::kScalar, PoseKernel::kPortable, PoseKernel::kAvx2, PoseKernel::kAvx512})
+      if (std::strcmp(v, PoseKernelName(c)) == 0) return c;
+    return PoseKernel::kAuto;
+  }();
+  return k;
+}
+
+}  // namespace
+
+PoseKernel ResolvePoseKernel(PoseKernel requested) {
+  if (requested == PoseKernel::kAuto) requested = KernelFromEnvironment();
+  if (requested == PoseKernel::kAuto) requested = PoseKernel::kAvx512;
+  if (requested == PoseKernel::kAvx512 && !CpuHas(PoseKernel::kAvx512)) requested = PoseKernel::kAvx2;
+  if (requested == PoseKernel::kAvx2 && !CpuHas(PoseKernel::kAvx2)) requested = PoseKernel::kPortable;
+  return requested;
+}
+
+const char* PoseKernelName(PoseKernel kernel) {
+  switch (kernel) {
+    case PoseKernel::kScalar:
+      return "scalar";
+    case PoseKernel::kPortable:
+      return "portable";
+    case PoseKernel::kAvx2:
+      return "avx2";
+    case PoseKernel::kAvx512:
+      return "avx512";
+    case PoseKernel::kAuto:
+      break;
+  }
+  return "auto";
+}
+
+bool PoseKernelAvailable(PoseKernel kernel) { return CpuHas(kernel); }
+
+std::vector<double> KernelTriangleScales(const Topology& topology, const FrameView& reference) {
+  std::vector<double> scales(topology.triangles.size());
+  for (std::size_t k = 0; k < scales.size(); ++k) {
+    const Triangle& tri = topology.triangles[k];
+    const TriangleFrame tf = MakeTriangleFrame(Row(reference, tri[0]), Row(reference, tri[1]), Row(reference, tri[2]));
+    scales[k] = 1.0 / std::sqrt(tf.p11 * tf.p22);
+  }
+  return scales;
+}
+
+void ComputeKernelPoseFeaturesInto(const Topology& topology, const FrameView& frame, std::span<const double> weights,
+                                   std::span<const double> scales, KernelPoseFeatures& out) {
+  assert(scales.size() == topology.triangles.size());
+  thread_local PoseFeatures f;
+  ComputePoseFeaturesInto(topology, frame, weights, f);
+  const std::uint32_t nf = f.num_triangles(), nv = f.num_vertices();
+  out.num_triangles = nf;
+  out.num_vertices = nv;
+  const std::size_t pt = KernelPoseFeatures::Pad(nf), pv = KernelPoseFeatures::Pad(nv);
+  out.padded_triangles = std::uint32_t(pt);
+  out.padded_vertices = std::uint32_t(pv);
+  out.data.assign(8 * pt + 2 * pv, 0.0f);
+  float* d = out.data.data();
+  for (std::size_t k = 0; k < pt; ++k) {
+    if (k >= nf) {  // padding: an identity triangle (finite arithmetic; never summed)
+      d[k] = d[4 * pt + k] = d[6 * pt + k] = 1.0f;
+      continue;
+    }
+    const PoseFeatures::Triangle& t = f.triangles[k];
+    d[k] = float(t.qw);
+    d[pt + k] = float(t.qx);
+    d[2 * pt + k] = float(t.qy);
+    d[3 * pt + k] = float(t.qz);
+    const float p11 = float(t.p11 * scales[k]), p12 = float(t.p12 * scales[k]), p22 = float(t.p22 * scales[k]);
+    d[4 * pt + k] = p11;
+    d[5 * pt + k] = p12;
+    d[6 * pt + k] = p22;
+    // From the stored values, so that identical features give exactly 0.
+    d[7 * pt + k] = float(std::log(double(p11) * double(p22)));
+  }
+  for (std::size_t i = 0; i < nv; ++i) {
+    d[8 * pt + i] = float(f.centred_xz[2 * i]);
+    d[8 * pt + pv + i] = float(f.centred_xz[2 * i + 1]);
+  }
+  out.mean_x = f.mean_x;
+  out.mean_z = f.mean_z;
+}
+
+void KernelPoseDistances(PoseKernel kernel, std::span<const KernelPoseFeatures* const> rows,
+                         std::span<const KernelPoseFeatures* const> cols, std::span<double> out, bool upper,
+                         std::size_t row0, std::size_t col0) {
+  assert(out.size() >= rows.size() * cols.size());
+  if (rows.empty() || cols.empty()) return;
+  if (kernel == PoseKernel::kScalar) kernel = PoseKernel::kAuto;
+  kernel = ResolvePoseKernel(kernel);
+  if (kernel == PoseKernel::kScalar) kernel = PoseKernel::kPortable;
+  constexpr std::size_t kTile = 16;
+  const KernelPoseFeatures& first = *rows[0];
+  pose_kernel::Frame rf[kTile], cf[kTile];
+  double tile_out[kTile * kTile];
+  for (std::size_t r0 = 0; r0 < rows.size(); r0 += kTile) {
+    const std::size_t nr = std::min(kTile, rows.size() - r0);
+    for (std::size_t c0 = 0; c0 < cols.size(); c0 += kTile) {
+      const std::size_t nc = std::min(kTile, cols.size() - c0);
+      if (upper && row0 + r0 >= col0 + c0 + nc - 1) continue;  // no pair of this tile is wanted
+      for (std::size_t r = 0; r < nr; ++r) {
+        assert(rows[r0 + r]->padded_triangles == first.padded_triangles);
+        rf[r] = {rows[r0 + r]->data.data(), rows[r0 + r]->mean_x, rows[r0 + r]->mean_z};
+      }
+      for (std::size_t c = 0; c < nc; ++c) {
+        assert(cols[c0 + c]->padded_vertices == first.padded_vertices);
+        cf[c] = {cols[c0 + c]->data.data(), cols[c0 + c]->mean_x, cols[c0 + c]->mean_z};
+      }
+      pose_kernel::Tile t;
+      t.rows = rf;
+      t.num_rows = nr;
+      t.cols = cf;
+      t.num_cols = nc;
+      t.num_triangles = first.num_triangles;
+      t.padded_triangles = first.padded_triangles;
+      t.padded_vertices = first.padded_vertices;
+      t.upper = upper;
+      t.row0 = row0 + r0;
+      t.col0 = col0 + c0;
+      t.out = tile_out;
+      if (kernel == PoseKernel::kAvx512)
+        pose_kernel::RunAvx512(t);
+      else if (kernel == PoseKernel::kAvx2)
+        pose_kernel::RunAvx2(t);
+      else
+        pose_kernel::RunPortable(t);
+      for (std::size_t r = 0; r < nr; ++r)
+        for (std::size_t c = 0; c < nc; ++c)
+          if (!upper || row0 + r0 + r < col0 + c0 + c) out[(r0 + r) * cols.size() + c0 + c] = tile_out[r * nc + c];
+    }
+  }
+}
+
+double KernelPoseDistance(PoseKernel kernel, const KernelPoseFeatures& a, const KernelPoseFeatures& b) {
+  const KernelPoseFeatures* ra[1] = {&a};
+  const KernelPoseFeatures* cb[1] = {&b};
+  double d = 0;
+  KernelPoseDistances(kernel, ra, cb, std::span<double>(&d, 1));
+  return d;
+}
 
 // ---- Reference implementation ----
 

@@ -3,21 +3,21 @@
 // so only the strict upper triangle is stored, in float32: N (N - 1) / 2 floats (N = 5000: 50 MB).
 //
 // Cost: N (N - 1) / 2 pair distances of #F triangle pairs each, plus one feature computation per frame.
-// Measured (bench/pose_distance_bench.cpp, 2 vCPU EPYC 2.1 GHz): 30-40 M triangle-pairs/s per thread,
-// 1.7x with 2 threads; 200 frames of a 9 800-triangle mesh: 5.4 s on 1 thread, 3.1-3.2 s on 2; the 175
-// crane frames (20 000 triangles): 5.0-5.4 s on 2 threads. Rule of thumb: N^2 #F / 1.2e8 seconds on
-// these 2 threads (N = 5000 frames of a 20k-triangle character: about 70 minutes).
+// The pairs go through the batched kernel of pose_distance.h (PoseKernel, tiles of 16 x 16 frames) unless
+// DistanceMatrixOptions::kernel asks for the per-pair path. Measured (bench/pose_distance_bench.cpp, 2 vCPU
+// AMD EPYC 2.1 GHz, AVX-512 path): 200 frames of a 9,800-triangle mesh in 0.72 s on 1 thread (the per-pair
+// path: 5.2 s), 0.38 s on 2 (2.6 s); the 175 crane frames (20,000 triangles) in 0.68 s on 2 threads
+// (4.4 s), of which 0.3 s are the per-frame features. Rule of thumb for the pairs: N^2 #F / 8e8 seconds on
+// these 2 threads (N = 5000 frames of a 20k-triangle character: about 10 minutes).
 //
-// Feature memory. The fast distance reads per-frame features (PoseFeatures): 8 scalars per triangle and 2
-// per vertex, i.e. with float32 features (the default) 32 #F + 8 #V bytes per frame; a 10k-vertex,
-// 20k-triangle character takes 0.72 MB per frame, 720 MB for 1000 frames (double features: twice that).
-// float32 features change d by ~1e-9 relative on real data (measured on the crane; see the tests), far below
-// the float32 rounding of the stored matrix (6e-8). When N times the per-frame size exceeds
-// DistanceMatrixOptions::max_feature_bytes, the features are not kept for all frames: the matrix is
-// computed in blocks of B frames per thread (2 B frames of features per thread, B chosen from the budget)
-// and the features of a block are recomputed once per block row, an overhead of about 2.4 / B of the
-// pair work (one frame's features cost about 2.4 pair distances; measured: +7% at B = 22). The result is
-// the same to the last bit in both modes and for any thread count.
+// Feature memory. Both paths read per-frame features: 8 floats per triangle and 2 per vertex, i.e. 32 #F +
+// 8 #V bytes per frame (the kernel's padded to multiples of 16; the per-pair path's double features
+// twice that); a 10k-vertex, 20k-triangle character takes 0.72 MB per frame, 720 MB for 1000 frames. The
+// kernel's float arithmetic agrees with the double reference within 1e-5 relative (tests), and the stored
+// matrix is float32 anyway. When N times the per-frame size exceeds DistanceMatrixOptions::max_feature_bytes,
+// the features are not kept for all frames: the matrix is computed in blocks of B frames per thread (2 B
+// frames of features per thread, B chosen from the budget) and the features of a block are recomputed
+// once per block row. The result is the same to the last bit in both modes and for any thread count.
 #pragma once
 
 #include <atomic>
@@ -29,6 +29,7 @@
 
 #include "essgraph/base/status.h"
 #include "essgraph/data/dataset.h"
+#include "essgraph/metric/pose_distance.h"
 #include "essgraph/util/ids.h"
 
 namespace essgraph {
@@ -75,7 +76,10 @@ struct DistanceMatrixOptions {
   /// dynamically, longest first, so that uneven row lengths balance.
   unsigned threads = 0;
   AlignmentWeights weights = AlignmentWeights::kRestVertexArea;
-  /// float32 features (32 B per triangle per frame) instead of double (64 B). See the header comment.
+  /// The pose-distance path (pose_distance.h): kAuto is the batched kernel at the CPU's widest instruction
+  /// set (or ESSGRAPH_POSE_KERNEL); kScalar the per-pair double-arithmetic PoseDistance.
+  PoseKernel kernel = PoseKernel::kAuto;
+  /// kScalar only: float32 features (32 B per triangle per frame) instead of double (64 B).
   bool compact_features = true;
   /// Budget for features kept in memory at once (bytes); beyond it the blocked mode is used.
   std::size_t max_feature_bytes = std::size_t(1) << 30;
@@ -90,6 +94,7 @@ struct DistanceMatrixOptions {
 
 /// What a computation did (for logs and benchmarks).
 struct DistanceMatrixStats {
+  PoseKernel kernel = PoseKernel::kAuto;  ///< the path that ran (never kAuto)
   unsigned threads = 0;
   std::uint64_t pairs = 0;
   bool blocked = false;            ///< features recomputed per block (the budget was too small for all)

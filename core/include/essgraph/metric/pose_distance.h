@@ -150,6 +150,74 @@ double PoseDistance(const BasicPoseFeatures<Scalar>& a, const BasicPoseFeatures<
 template <class Scalar>
 double PoseDistanceAtYaw(const BasicPoseFeatures<Scalar>& a, const BasicPoseFeatures<Scalar>& b, double yaw);
 
+// ---- The batched kernel (the distance matrix's) ----
+//
+// The same formulas in float over structure-of-arrays features, many frame pairs per pass (tiles of up to
+// 16 x 16 frames; each chunk of 256 triangles of every frame of a tile is read from memory once and used by
+// every pair of the tile while it is in cache), 16 lanes per step. Three compilations of one source
+// (core/src/metric/pose_kernel.inc), chosen at run time:
+//   kPortable  the baseline instruction set (SSE2 on x86-64: 4 lanes per instruction)
+//   kAvx2      AVX2 (8 lanes), where the CPU has it
+//   kAvx512    AVX-512 F/DQ/VL/BW with 512-bit vectors (16 lanes), where the CPU has them
+// kAvx2 and kAvx512 give the same bits: the same IEEE operations lane by lane, the same fused
+// multiply-adds (written out, never left to the compiler), a fixed summation order (per lane in float over
+// a chunk, then in double). So a graph built on any CPU with AVX2 equals one built with AVX-512; kPortable
+// has no fused multiply-add and differs from them in the last bits (within 2e-6 relative, tests). kScalar is
+// the per-pair double-arithmetic PoseDistance above, over BasicPoseFeatures. Every path agrees with
+// PoseDistanceReference within 1e-5 relative on the crane and the horse (tests/unit/pose_kernel_test.cpp).
+// Measured (bench/pose_distance_bench.cpp BM_PoseKernelTile against BM_PoseDistanceFast in the same run,
+// one thread, 2-vCPU AMD EPYC (Zen 5) VM at 2.1 GHz; 9,800-triangle cylinder / 20,000-triangle crane),
+// triangle-pairs per second per core, and the ratio to today's per-pair code with float features:
+//   kScalar (float features)   40 / 38 M
+//   kPortable                  157 / 149 M   (3.9x)
+//   kAvx2                      330 / 320 M   (8.3x)
+//   kAvx512                    451 / 433 M   (11.3x)
+// The whole distance matrix of a 1,028-frame mocap dataset (bandai1000, 7,586 triangles) on 2 threads:
+// 5.3 s with kAvx512, 7.0 s with kAvx2, 52 s with kScalar.
+//
+// Kernel features hold, per triangle, the frame quaternion and P scaled by the reference frame's
+// 1 / sqrt(p11 p22) of that triangle (A = P_b P_a^-1 does not change when both are scaled alike; scaled,
+// every value is of order 1, far from float's limits), and lda = ln(p11 p22) - ln(p11 p22 of the
+// reference); per vertex the weighted-centred x and z as in BasicPoseFeatures.
+enum class PoseKernel { kAuto, kScalar, kPortable, kAvx2, kAvx512 };
+
+/// kAuto: ESSGRAPH_POSE_KERNEL (scalar | portable | avx2 | avx512) if set, else the widest the CPU has; a
+/// kernel the CPU lacks falls back to the next narrower one.
+PoseKernel ResolvePoseKernel(PoseKernel requested);
+const char* PoseKernelName(PoseKernel kernel);
+/// Whether this CPU (and this build) runs the kernel natively (kAuto, kScalar and kPortable: always).
+bool PoseKernelAvailable(PoseKernel kernel);
+
+struct KernelPoseFeatures {
+  std::uint32_t num_triangles = 0, num_vertices = 0;
+  std::uint32_t padded_triangles = 0, padded_vertices = 0;  ///< multiples of 16
+  /// qw | qx | qy | qz | p11 | p12 | p22 | lda (padded_triangles each), then x | z (padded_vertices each).
+  std::vector<float> data;
+  double mean_x = 0, mean_z = 0;
+
+  std::size_t bytes() const { return data.capacity() * sizeof(float); }
+  static std::size_t BytesFor(std::uint32_t num_vertices, std::uint32_t num_triangles) {
+    return (8 * Pad(num_triangles) + 2 * Pad(num_vertices)) * sizeof(float);
+  }
+  static std::size_t Pad(std::uint32_t n) { return (std::size_t(n) + 15) / 16 * 16; }
+};
+
+/// The per-triangle scales of the kernel features: 1 / sqrt(p11 p22) of `reference` (the dataset's first
+/// frame, as for the weights). \pre no degenerate triangle in `reference` (ValidateDataset).
+std::vector<double> KernelTriangleScales(const Topology& topology, const FrameView& reference);
+/// Kernel features of one frame; `weights` as for ComputePoseFeaturesInto, `scales` from
+/// KernelTriangleScales (the same for every frame compared).
+void ComputeKernelPoseFeaturesInto(const Topology& topology, const FrameView& frame, std::span<const double> weights,
+                                   std::span<const double> scales, KernelPoseFeatures& out);
+/// d(rows[r], cols[c]) into out[r * cols.size() + c] for every pair, cols aligned onto rows; with `upper`,
+/// only the pairs with row0 + r < col0 + c (the rest of `out` is not written). Any number of rows and
+/// columns (split into tiles of 16 x 16). `kernel`: kPortable, kAvx2, kAvx512 or kAuto (kScalar: kAuto).
+void KernelPoseDistances(PoseKernel kernel, std::span<const KernelPoseFeatures* const> rows,
+                         std::span<const KernelPoseFeatures* const> cols, std::span<double> out, bool upper = false,
+                         std::size_t row0 = 0, std::size_t col0 = 0);
+/// One pair through the kernel.
+double KernelPoseDistance(PoseKernel kernel, const KernelPoseFeatures& a, const KernelPoseFeatures& b);
+
 /// Reference implementation, slow but obviously right: 2D Kabsch by JacobiSVD for the alignment, then per
 /// triangle the 3x3 T = R_y F_b F_a^-1, polar by JacobiSVD, theta from the rotation's angle-axis, log S from
 /// the eigenvalues of S. For tests and benchmarks only. `weights`: #V or empty (uniform).
