@@ -6,6 +6,7 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <thread>
 
 #include "commands.h"
 #include "essgraph/base/progress.h"
@@ -13,6 +14,7 @@
 #include "essgraph/graph/graph_file.h"
 #include "essgraph/graph/graph_load.h"
 #include "essgraph/graph/verify_graph.h"
+#include "essgraph/metric/distance_shards.h"
 #include "essgraph/metric/pose_distance.h"
 #include "essgraph/util/file_util.h"
 
@@ -177,6 +179,19 @@ std::string DatasetSourceSpec(const std::string& spec) {
   return ec ? spec : abs.string();
 }
 
+/// The shards of `dir` assembled; while some are missing (NOT_FOUND), waits up to `wait_s` seconds, with
+/// a line on stderr at every check.
+static StatusOr<DistanceMatrix> AssembleShardsWaiting(const Dataset& ds, const std::string& dir, double wait_s) {
+  const auto start = std::chrono::steady_clock::now();
+  for (;;) {
+    auto m = AssembleDistanceShards(ds, dir);
+    const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (m.ok() || m.status().code() != StatusCode::kNotFound || waited >= wait_s) return m;
+    std::fprintf(stderr, "waiting for shards (%.0f of %.0f s): %s\n", waited, wait_s, m.status().message().c_str());
+    std::this_thread::sleep_for(std::chrono::seconds(5));
+  }
+}
+
 void RegisterGraphCommands(CLI::App& app) {
   CLI::App* graph = app.add_subcommand("graph", "build and inspect essential graphs");
   graph->require_subcommand(1);
@@ -202,6 +217,13 @@ void RegisterGraphCommands(CLI::App& app) {
     cmd->add_option("--threads", opt->threads, "worker threads (default: all cores)");
     auto reuse = std::make_shared<bool>(false);
     cmd->add_flag("--reuse", *reuse, "keep --out if it already holds this dataset's graph with these parameters");
+    auto shards = std::make_shared<std::string>();
+    auto wait_shards = std::make_shared<double>(0);
+    cmd->add_option("--distances", *shards,
+                    "take the pose distances from the shards in this folder (essgraph graph distances --shard)");
+    cmd->add_option("--wait-shards", *wait_shards,
+                    "with --distances: wait up to this many seconds for missing shards (default 0: fail at once)")
+        ->check(CLI::NonNegativeNumber);
     cmd->callback([=] {
       if (opt->params.l_min > opt->params.l_max) return Fail(InvalidArgumentError("--lmin must not exceed --lmax"));
       opt->method = *method == "dense"          ? ApspMethod::kDense
@@ -209,8 +231,15 @@ void RegisterGraphCommands(CLI::App& app) {
                                                 : ApspMethod::kAuto;
       auto ds = LoadDataset(*spec, *load);
       if (!ds.ok()) return Fail(ds.status());
+      std::shared_ptr<DistanceMatrix> assembled;
+      if (!shards->empty()) {
+        auto m = AssembleShardsWaiting(*ds, *shards, *wait_shards);
+        if (!m.ok()) return Fail(m.status());
+        assembled = std::make_shared<DistanceMatrix>(std::move(*m));
+      }
       LoadOrBuildOptions lo;
       lo.build = *opt;
+      lo.build.distances = assembled.get();
       lo.reuse_file = *reuse;
       lo.dataset_source = DatasetSourceSpec(*spec);
       auto bar = std::make_shared<Progress>("distances");
@@ -228,8 +257,72 @@ void RegisterGraphCommands(CLI::App& app) {
       if (!loaded->write_status.ok()) return Fail(loaded->write_status);
       const BuiltGraph* g = &loaded->graph;
       PrintGraph(*g);
-      std::printf("  pose distances by the %s kernel\n", PoseKernelName(ResolvePoseKernel(PoseKernel::kAuto)));
+      if (assembled)
+        std::printf("  pose distances from the shards in %s\n", shards->c_str());
+      else
+        std::printf("  pose distances by the %s kernel\n", PoseKernelName(ResolvePoseKernel(PoseKernel::kAuto)));
       std::printf("wrote %s\n", out->c_str());
+    });
+  }
+  {
+    auto spec = std::make_shared<std::string>();
+    auto load = std::make_shared<LoadOptions>();
+    auto out = std::make_shared<std::string>();
+    auto shard = std::make_shared<std::string>();
+    auto count = std::make_shared<std::uint32_t>(0);
+    auto threads = std::make_shared<unsigned>(0);
+    CLI::App* cmd = graph->add_subcommand(
+        "distances",
+        "compute one shard of a dataset's pose-distance matrix into a folder (then: graph build --distances)");
+    cmd->add_option("DATASET", *spec, "builtin, a manifest, a .esd file, a BVH file or a folder of frames")->required();
+    AddLoadOptions(cmd, *load);
+    cmd->add_option("--out", *out, "folder of the shard files (created if missing)")->required();
+    auto* shard_opt = cmd->add_option("--shard", *shard, "K/N: shard K (0 to N - 1) of N");
+    auto* count_opt = cmd->add_option("--shards", *count,
+                                      "N, with K from the environment's JOB_COMPLETION_INDEX "
+                                      "(a Kubernetes Indexed Job)")
+                          ->check(CLI::Range(1u, 100000u));
+    shard_opt->excludes(count_opt);
+    cmd->add_option("--threads", *threads, "worker threads (default: all cores)");
+    cmd->callback([=] {
+      std::uint32_t k = 0, n = *count;
+      if (!shard->empty()) {
+        unsigned a = 0, b = 0;
+        char tail = 0;
+        if (std::sscanf(shard->c_str(), "%u/%u%c", &a, &b, &tail) != 2 || b == 0 || a >= b)
+          return Fail(InvalidArgumentError("--shard " + *shard + ": expected K/N with 0 <= K < N"));
+        k = a;
+        n = b;
+      } else if (n > 0) {
+        const char* env = std::getenv("JOB_COMPLETION_INDEX");
+        unsigned a = 0;
+        char tail = 0;
+        if (env == nullptr || std::sscanf(env, "%u%c", &a, &tail) != 1 || a >= n)
+          return Fail(InvalidArgumentError(
+              "--shards " + std::to_string(n) + " takes the shard from JOB_COMPLETION_INDEX, which is " +
+              (env ? "'" + std::string(env) + "', not 0 to " + std::to_string(n - 1) : std::string("not set"))));
+        k = a;
+      } else {
+        return Fail(InvalidArgumentError("give --shard K/N, or --shards N with JOB_COMPLETION_INDEX set"));
+      }
+      auto ds = LoadDataset(*spec, *load);
+      if (!ds.ok()) return Fail(ds.status());
+      const ShardRange range = PlanShard(ds->num_frames(), k, n);
+      std::fprintf(stderr, "shard %u of %u of dataset %s: rows %u-%u of %u frames, %llu pairs, %s kernel\n", k, n,
+                   ds->name.c_str(), range.row_begin, range.row_end, ds->num_frames(),
+                   static_cast<unsigned long long>(range.pairs), PoseKernelName(ResolvePoseKernel(PoseKernel::kAuto)));
+      DistanceMatrixOptions dopt;
+      dopt.threads = *threads;
+      auto bar = std::make_shared<Progress>("distances");
+      dopt.progress = [bar](std::uint64_t done, std::uint64_t total, double el) { bar->update(done, total, el); };
+      auto result = ComputeDistanceShard(*ds, k, n, *out, dopt);
+      bar->finish();
+      if (!result.ok()) return Fail(result.status());
+      if (result->kept)
+        std::printf("%s is already there and valid: kept\n", result->path.c_str());
+      else
+        std::printf("wrote %s (%llu pairs in %.2f s)\n", result->path.c_str(),
+                    static_cast<unsigned long long>(result->range.pairs), result->stats.total_seconds);
     });
   }
   {

@@ -40,6 +40,7 @@ add_library(essgraph_core STATIC
   src/metric/pose_kernel_avx2.cpp
   src/metric/pose_kernel_avx512.cpp
   src/metric/distance_matrix.cpp
+  src/metric/distance_shards.cpp
   src/graph/transitions.cpp
   src/graph/essential_graph.cpp
   src/graph/graph_stats.cpp

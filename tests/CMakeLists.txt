@@ -46,6 +46,7 @@ add_executable(essgraph_unit_tests
   unit/pose_distance_test.cpp
   unit/pose_kernel_test.cpp
   unit/distance_matrix_test.cpp
+  unit/distance_shards_test.cpp
   unit/essential_graph_test.cpp
   unit/verify_graph_test.cpp
   unit/graph_file_test.cpp
@@ -231,6 +232,14 @@ gtest_discover_tests(essgraph_client_tests
   DISCOVERY_MODE PRE_TEST
   PROPERTIES
     LABELS unit)
+
+# The sharded precompute with real processes (tests/e2e/sharded_build_test.sh): 4 shards of the built-in
+# character as an Indexed Job would run them, one killed mid-shard and rerun, one damaged and recomputed,
+# the assembled graph against the single build (content hash). Four processes at once: RUN_SERIAL, like
+# the other tests that load both cores.
+add_test(NAME sharded_build COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/sharded_build_test.sh $<TARGET_FILE:essgraph>
+                                    ${ESSGRAPH_TEST_DATA_DIR}/sharded-build)
+set_tests_properties(sharded_build PROPERTIES LABELS e2e RUN_SERIAL TRUE)
 
 # glTF export end to end (issue 15): the demo clip as clip.glb from essgraph-client (against an
 # essgraph-server subprocess) and from essgraph synth, through the Khronos glTF-Validator and three.js's

@@ -374,7 +374,13 @@ def check_kustomizations(repo: Path, c: Checker) -> dict[Path, dict]:
             continue
         k = docs[0]
         result[d] = k
-        c.ok(k.get("kind") == "Kustomization", f"{rel}/kustomization.yaml is a Kustomization")
+        if "components" in d.relative_to(deploy).parts:
+            c.ok(k.get("kind") == "Component", f"{rel}/kustomization.yaml is a kustomize Component")
+        else:
+            c.ok(k.get("kind") == "Kustomization", f"{rel}/kustomization.yaml is a Kustomization")
+        for comp in k.get("components") or []:
+            target = (d / comp).resolve()
+            c.ok((target / "kustomization.yaml").exists(), f"{rel}: component {comp} is a kustomization")
         for r in k.get("resources") or []:
             target = (d / r).resolve()
             if target.is_dir():
@@ -626,8 +632,51 @@ def check_datasets_file(text: str, c: Checker, where: str) -> int:
     return len(j["datasets"])
 
 
+def job_env(o: dict) -> dict[str, str]:
+    env = {}
+    for ct in o["spec"]["template"]["spec"].get("containers") or []:
+        for e in ct.get("env") or []:
+            if "value" in e:
+                env[e["name"]] = str(e["value"])
+    return env
+
+
+def check_sharded_jobs(jobs: list[dict], n_datasets: int, c: Checker, where: str) -> None:
+    """The sharded precompute (deploy/components/sharded-precompute): one knob, the shard count, agrees
+    everywhere; the dataset index exists."""
+    comp = lambda o: (o["metadata"].get("labels") or {}).get("app.kubernetes.io/component")
+    shards = [o for o in jobs if comp(o) == "precompute-shards"]
+    assemble = [o for o in jobs if comp(o) == "precompute-assemble"]
+    if not shards and not assemble:
+        return
+    c.ok(len(shards) == 1 and len(assemble) == 1, f"{where}: the sharded precompute has one shard Job and one assemble Job")
+    for o in shards:
+        s, env = o["spec"], job_env(o)
+        name = f"{where}: Job {o['metadata']['name']}"
+        c.ok(s.get("completionMode") == "Indexed", f"{name} is an Indexed Job (the shard from JOB_COMPLETION_INDEX)")
+        c.ok(str(s.get("completions")) == env.get("ESSGRAPH_SHARDS") == str(s.get("parallelism")),
+             f"{name}: completions {s.get('completions')}, parallelism {s.get('parallelism')} and ESSGRAPH_SHARDS "
+             f"{env.get('ESSGRAPH_SHARDS')} agree")
+        for pre in [o for o in jobs if comp(o) == "precompute"]:
+            c.ok(job_env(pre).get("ESSGRAPH_SHARDED_DATASET") == env.get("ESSGRAPH_SHARD_DATASET"),
+                 f"{where}: the per-dataset precompute skips the sharded dataset")
+        for a in assemble:
+            c.ok(job_env(a).get("ESSGRAPH_SHARDS") == env.get("ESSGRAPH_SHARDS"),
+                 f"{where}: the assemble Job's ESSGRAPH_SHARDS is the shard count")
+            c.ok(job_env(a).get("ESSGRAPH_SHARD_DATASET") == env.get("ESSGRAPH_SHARD_DATASET"),
+                 f"{where}: both sharded Jobs work on one dataset")
+        if n_datasets >= 0:
+            c.ok(0 <= int(env.get("ESSGRAPH_SHARD_DATASET", "-1")) <= n_datasets,
+                 f"{name}: ESSGRAPH_SHARD_DATASET {env.get('ESSGRAPH_SHARD_DATASET')} names a dataset (0-{n_datasets})")
+    for o in shards + assemble:
+        vols = [v for v in o["spec"]["template"]["spec"].get("volumes") or [] if "persistentVolumeClaim" in v]
+        c.ok(bool(vols), f"{where}: Job {o['metadata']['name']} writes to a PersistentVolumeClaim")
+
+
 def check_jobs(objs: list[dict], n_datasets: int, c: Checker, where: str) -> None:
-    jobs = [o for o in objs if o.get("kind") == "Job"]
+    all_jobs = [o for o in objs if o.get("kind") == "Job"]
+    check_sharded_jobs(all_jobs, n_datasets, c, where)
+    jobs = [o for o in all_jobs if (o["metadata"].get("labels") or {}).get("app.kubernetes.io/component") == "precompute"]
     c.ok(bool(jobs), f"{where}: a Job precomputes the graphs")
     for o in jobs:
         s = o["spec"]
@@ -855,6 +904,32 @@ def check_graph_script(repo: Path, objs: list[dict], c: Checker) -> None:
 
 # ---- render ------------------------------------------------------------------------------------------
 
+def render_with_component(repo: Path, overlay: Path, comp: Path, kubectl: str, c: Checker) -> None:
+    """An overlay with a component added, rendered from a copy of deploy/ (the repository is not touched),
+    and the Jobs checked: what a user gets who adds the component to that overlay."""
+    import tempfile
+    with tempfile.TemporaryDirectory() as tmp:
+        copy = Path(tmp) / "deploy"
+        shutil.copytree(repo / "deploy", copy)
+        o = copy / overlay.relative_to(repo / "deploy")
+        k = yaml.safe_load((o / "kustomization.yaml").read_text())
+        k.setdefault("components", []).append(os.path.relpath(copy / comp.relative_to(repo / "deploy"), o))
+        (o / "kustomization.yaml").write_text(yaml.safe_dump(k))
+        where = f"{overlay.relative_to(repo)} + {comp.relative_to(repo)}"
+        r = subprocess.run([kubectl, "kustomize", str(o)], capture_output=True, text=True, timeout=180)
+        if not c.ok(r.returncode == 0, f"kubectl kustomize {where} renders: {r.stderr.strip()[:2000]}"):
+            return
+        objs = [x for x in yaml.safe_load_all(r.stdout) if x]
+        print(f"ok: kubectl kustomize {where}: {len(objs)} objects")
+        cms = {x["metadata"]["name"]: x for x in objs if x.get("kind") == "ConfigMap"}
+        check_objects([(where, x) for x in objs], c, repo, where, configmaps=set(cms))
+        ds = next((x for n, x in cms.items() if n.startswith("essgraph-datasets")), None)
+        n = check_datasets_file(ds["data"]["datasets.json"], c, f"{where} (rendered)") if ds else -1
+        check_jobs(objs, n, c, where)
+        c.ok(any((x["metadata"].get("labels") or {}).get("app.kubernetes.io/component") == "precompute-shards"
+                 for x in objs if x.get("kind") == "Job"), f"{where}: the shard Job is rendered")
+
+
 def render_part(repo: Path, c: Checker) -> int:
     kusts = check_kustomizations(repo, c)
     kubectl = shutil.which("kubectl")
@@ -864,6 +939,8 @@ def render_part(repo: Path, c: Checker) -> int:
         return SKIP
     for d in kusts:
         rel = d.relative_to(repo)
+        if kusts[d].get("kind") == "Component":
+            continue  # rendered as part of the overlays that use it
         try:
             r = subprocess.run([kubectl, "kustomize", str(d)], capture_output=True, text=True, timeout=180)
         except subprocess.TimeoutExpired:
@@ -884,6 +961,8 @@ def render_part(repo: Path, c: Checker) -> int:
             check_envoy(envoy["data"]["envoy.yaml"], objs, c, str(rel))
         if "overlays" in d.parts:
             k = kusts[d]
+            for comp_dir in (dd for dd in kusts if kusts[dd].get("kind") == "Component"):
+                render_with_component(repo, d, comp_dir, kubectl, c)
             if k.get("namespace"):
                 cluster_scoped = {"Namespace", "ClusterRole", "ClusterRoleBinding", "PersistentVolume", "StorageClass"}
                 c.ok(all((o.get("metadata") or {}).get("namespace") == k["namespace"]
@@ -955,6 +1034,30 @@ def graph_store_part(repo: Path, args: argparse.Namespace, c: Checker) -> int:
         c.ok(r.returncode == 0 and "all 2 graphs are in the store" in r.stderr, f"graphs.sh wait: {r.stderr.strip()}")
         files = sorted(p.name for p in (store / "cache").glob("*.esg"))
         c.ok([f.split("-")[0] for f in files] == ["builtin", "walk40"], f"the store holds the two graphs: {files}")
+
+        # The sharded precompute of walk40 (index 1) by graphs.sh distances / assemble, into a second store:
+        # the graph file of the same name and content as the per-dataset precompute's.
+        store2 = t / "store2"
+        (store2 / "cache").mkdir(parents=True)
+        sharded = dict(ESSGRAPH_CACHE_DIR=str(store2 / "cache"), ESSGRAPH_SHARD_DIR=str(store2 / "shards"),
+                       ESSGRAPH_SHARD_DATASET="1", ESSGRAPH_SHARDS="3", ESSGRAPH_ASSEMBLE_WAIT_S="0")
+        r = run("assemble", **sharded)
+        c.ok(r.returncode != 0 and "shards" in r.stderr, f"graphs.sh assemble fails without shards: {r.stderr.strip()[-400:]}")
+        for k in (2, 0, 1):
+            r = run("distances", k, **sharded)
+            c.ok(r.returncode == 0, f"graphs.sh distances, shard {k} of 3: {r.stderr.strip()[-600:]}")
+        r = run("assemble", **sharded)
+        c.ok(r.returncode == 0, f"graphs.sh assemble: {r.stderr.strip()[-600:]}")
+        r = run("precompute", 1, ESSGRAPH_SHARDED_DATASET="1")
+        c.ok(r.returncode == 0 and "sharded precompute" in r.stderr, f"graphs.sh precompute skips the sharded dataset: {r.stderr.strip()}")
+        one = sorted((store / "cache").glob("walk40-*.esg"))
+        two = sorted((store2 / "cache").glob("walk40-*.esg"))
+        if c.ok(len(one) == 1 and len(two) == 1 and one[0].name == two[0].name,
+                f"the sharded precompute writes the graph file the server looks for: {[p.name for p in one + two]}"):
+            def content(f: Path) -> str:
+                out = subprocess.run([args.essgraph, "graph", "info", str(f), "--json"], capture_output=True, text=True)
+                return json.loads(out.stdout)["content_hash"] if out.returncode == 0 else out.stderr
+            c.ok(content(one[0]) == content(two[0]), "the sharded graph is the per-dataset precompute's (content hash)")
 
         # The server must load both from the store and build nothing.
         log = t / "server.log"

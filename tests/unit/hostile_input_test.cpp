@@ -161,6 +161,25 @@ TEST(HostileMesh, PlyHeaderWithControlBytesIsRefusedNotLoopedOn) {
   EXPECT_THAT(ReadMeshFile(ff), StatusIs(StatusCode::kInvalidArgument, HasSubstr("control byte")));
 }
 
+TEST(HostileMesh, PlyAsciiListCountsMustBeBackedByTheFile) {
+  // Found by fuzz/mesh_reader_fuzz.cpp (10-minute run): a vertex line one value short, so that OpenMesh's
+  // word stream takes "3" as a coordinate and 0444444444444 as the face's vertex count: a 1 GB allocation.
+  const std::string header =
+      "ply\nformat ascii 1.0\n\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+      "element face 1\nproperty list uchar int vertex_indices\nend_header\n";
+  const fs::path p = Write(testing::ScratchDir() / "count.ply", header + "0 0 0\n1 0 0\n0 10\n3 0444444444444 1 2\n");
+  EXPECT_THAT(ReadMeshFile(p), StatusIs(StatusCode::kInvalidArgument, HasSubstr("count.ply:14")));
+  EXPECT_THAT(ReadMeshFile(p), StatusIs(StatusCode::kInvalidArgument, HasSubstr("0444444444444")));
+  // A count that is not a number, and a body that ends early.
+  const fs::path q = Write(testing::ScratchDir() / "word.ply", header + "0 0 0\n1 0 0\n0 1 0\nthree 0 1 2\n");
+  EXPECT_THAT(ReadMeshFile(q), StatusIs(StatusCode::kInvalidArgument, HasSubstr("'three'")));
+  const fs::path r = Write(testing::ScratchDir() / "short.ply", header + "0 0 0\n1 0 0\n0 1 0\n");
+  EXPECT_THAT(ReadMeshFile(r), StatusIs(StatusCode::kInvalidArgument, HasSubstr("ends inside element 'face'")));
+  // The well-formed file reads.
+  const fs::path ok = Write(testing::ScratchDir() / "fine.ply", header + "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
+  ASSERT_THAT(ReadMeshFile(ok), IsOk());
+}
+
 TEST(HostileMesh, Utf8BomDoesNotDropTheFirstObjVertex) {
   const fs::path p = Write(testing::ScratchDir() / "bom.obj", "\xEF\xBB\xBF" + kTetObj);
   const auto m = ReadMeshFile(p);

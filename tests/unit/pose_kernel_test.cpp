@@ -204,8 +204,7 @@ TEST(PoseKernel, DistanceMatrixIsTheSameOnEveryWidePathAndCloseOnThePortableOne)
       opt.compact_features = false;
       auto exact = ComputeDistanceMatrix(ds, opt);
       ASSERT_TRUE(exact.ok());
-      for (std::size_t i = 0; i < packed.size(); ++i)
-        EXPECT_LT(RelDiff(packed[i], exact->packed()[i]), 2e-6) << i;
+      for (std::size_t i = 0; i < packed.size(); ++i) EXPECT_LT(RelDiff(packed[i], exact->packed()[i]), 2e-6) << i;
       continue;
     }
     if (wide.empty()) {

@@ -6,6 +6,7 @@
 #include <OpenMesh/Core/Mesh/PolyMesh_ArrayKernelT.hh>
 #include <OpenMesh/Core/System/omstream.hh>
 #include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -235,6 +236,7 @@ Status CheckPlyHeader(const fs::path& path) {
     std::uint64_t count = 0;
     std::uint64_t bytes = 0;  ///< least bytes of one element
     std::size_t line = 0;
+    std::vector<bool> lists;  ///< per property: a list (count, then that many values)
   };
   std::vector<Element> elements;
   auto fail = [&](const std::string& what) { return ObjError(path, line, what); };
@@ -278,7 +280,7 @@ Status CheckPlyHeader(const fs::path& path) {
       const bool is_vertex = tok[1] == "vertex";
       const std::uint64_t limit = is_vertex ? kMaxMeshVertices : kMaxMeshFaces;
       if (*count > limit) return TooMany(path, line, is_vertex ? "vertices" : "elements", *count, limit);
-      elements.push_back({std::string(tok[1]), *count, 0, line});
+      elements.push_back({std::string(tok[1]), *count, 0, line, {}});
     } else if (tok[0] == "property") {
       if (elements.empty()) return fail("property before any element");
       const bool list = tok.size() == 5 && tok[1] == "list";
@@ -286,11 +288,13 @@ Status CheckPlyHeader(const fs::path& path) {
         return fail("expected 'property TYPE NAME' or 'property list TYPE TYPE NAME' with PLY types, got '" +
                     text_guard::Printable(l) + "'");
       elements.back().bytes += ascii ? 1 : static_cast<std::uint64_t>(PlyTypeBytes(tok[1 + list]));
+      elements.back().lists.push_back(list);
     } else {
       return fail("unknown PLY header line '" + text_guard::Printable(l) + "'");
     }
   }
   if (!have_format) return fail("no 'format' line in the PLY header");
+  const std::size_t header_lines = line;
   const std::uint64_t body = pos >= text.size() ? 0 : text.size() - pos;
   for (const Element& e : elements) {
     line = e.line;
@@ -300,6 +304,47 @@ Status CheckPlyHeader(const fs::path& path) {
       return fail(std::to_string(e.count) + " elements '" + text_guard::Printable(e.name) + "' do not fit in the " +
                   std::to_string(body) + " bytes after the header");
   }
+  if (!ascii) return Status::Ok();
+  // ASCII: OpenMesh reads the body as a stream of words and sizes every list by its count word, so a count
+  // the file cannot back (0444444444444 after a short vertex line: a 1 GB allocation, found by the
+  // mesh_reader harness) is refused here: the words are walked as OpenMesh walks them, and every list
+  // count must be a whole number no larger than the words left.
+  std::vector<std::pair<std::string_view, std::size_t>> words;  // word, line
+  {
+    std::size_t at = pos, word_line = header_lines + 1;
+    while (at < text.size()) {
+      const char c = text[at];
+      if (c == '\n') ++word_line;
+      if (std::isspace(static_cast<unsigned char>(c))) {
+        ++at;
+        continue;
+      }
+      std::size_t e = at;
+      while (e < text.size() && !std::isspace(static_cast<unsigned char>(text[e]))) ++e;
+      words.emplace_back(text.substr(at, e - at), word_line);
+      at = e;
+    }
+  }
+  std::size_t w = 0;
+  for (const Element& e : elements)
+    for (std::uint64_t k = 0; k < e.count; ++k)
+      for (bool list : e.lists) {
+        if (w >= words.size()) {
+          line = words.empty() ? header_lines : words.back().second;
+          return fail("the PLY body ends inside element '" + text_guard::Printable(e.name) + "' " + std::to_string(k));
+        }
+        if (!list) {
+          ++w;
+          continue;
+        }
+        line = words[w].second;
+        const auto n = text_number::ParseNumber<std::uint64_t>(words[w].first);
+        if (!n || *n > words.size() - w - 1)
+          return fail("PLY list count '" + text_guard::Printable(words[w].first) + "' of element '" +
+                      text_guard::Printable(e.name) + "' " + std::to_string(k) + " is not a count the file holds (" +
+                      std::to_string(words.size() - w - 1) + " words left)");
+        w += 1 + *n;
+      }
   return Status::Ok();
 }
 

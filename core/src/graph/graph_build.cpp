@@ -108,14 +108,21 @@ StatusOr<SquareMatrix> ComputeFullDistances(const Dataset& ds, const GraphBuildO
   if (ds.num_frames() < 2)
     return InvalidArgumentError("a graph needs at least 2 frames, dataset '" + ds.name + "' has " +
                                 std::to_string(ds.num_frames()));
-  DistanceMatrixOptions dopt;
-  dopt.threads = opt.threads > 0 ? static_cast<unsigned>(opt.threads) : 0;
-  dopt.cancel = opt.cancel;
-  if (opt.progress)
-    dopt.progress = [&opt](std::uint64_t done, std::uint64_t total, double el) {
-      opt.progress("distances", done, total, el);
-    };
-  ESSGRAPH_ASSIGN_OR_RETURN(const DistanceMatrix packed, ComputeDistanceMatrix(ds, dopt));
+  DistanceMatrix computed;
+  if (opt.distances == nullptr) {
+    DistanceMatrixOptions dopt;
+    dopt.threads = opt.threads > 0 ? static_cast<unsigned>(opt.threads) : 0;
+    dopt.cancel = opt.cancel;
+    if (opt.progress)
+      dopt.progress = [&opt](std::uint64_t done, std::uint64_t total, double el) {
+        opt.progress("distances", done, total, el);
+      };
+    ESSGRAPH_ASSIGN_OR_RETURN(computed, ComputeDistanceMatrix(ds, dopt));
+  } else if (opt.distances->size() != ds.num_frames()) {
+    return InvalidArgumentError("the given distances are of " + std::to_string(opt.distances->size()) +
+                                " frames, dataset '" + ds.name + "' has " + std::to_string(ds.num_frames()));
+  }
+  const DistanceMatrix& packed = opt.distances ? *opt.distances : computed;
   // Transition DTW reads rows of d many times: expand to a full square matrix (4 N^2 bytes).
   const std::uint32_t n = packed.size();
   SquareMatrix d(n, 0);

@@ -16,6 +16,15 @@ using Clock = std::chrono::steady_clock;
 
 double Seconds(Clock::time_point since) { return std::chrono::duration<double>(Clock::now() - since).count(); }
 
+/// Where the pairs go: the packed upper triangle of an n-frame matrix from pair index `offset` on (the
+/// whole matrix, or the rows of one shard).
+struct PackedOut {
+  float* data = nullptr;
+  std::uint64_t offset = 0;
+  std::uint32_t n = 0;
+  void set(std::uint32_t i, std::uint32_t j, float d) const { data[DistanceMatrix::PackedIndex(n, i, j) - offset] = d; }
+};
+
 /// The per-pair path (PoseKernel::kScalar): PoseDistance over BasicPoseFeatures, pair by pair.
 template <class Scalar>
 struct ScalarPairs {
@@ -27,7 +36,7 @@ struct ScalarPairs {
   }
   /// d for rows [i0, i1) x cols [j0, j1), pairs i < j only; returns the number of pairs.
   std::uint64_t Pairs(const Features* fa, std::uint32_t i0, std::uint32_t i1, const Features* fb, std::uint32_t j0,
-                      std::uint32_t j1, DistanceMatrix& out) const {
+                      std::uint32_t j1, const PackedOut& out) const {
     std::uint64_t count = 0;
     for (std::uint32_t i = i0; i < i1; ++i)
       for (std::uint32_t j = std::max(j0, i + 1); j < j1; ++j) {
@@ -51,7 +60,7 @@ struct KernelPairs {
     ComputeKernelPoseFeaturesInto(ds.topology, frame, weights, scales, out);
   }
   std::uint64_t Pairs(const Features* fa, std::uint32_t i0, std::uint32_t i1, const Features* fb, std::uint32_t j0,
-                      std::uint32_t j1, DistanceMatrix& out) const {
+                      std::uint32_t j1, const PackedOut& out) const {
     if (i1 <= i0 || j1 <= j0) return 0;
     thread_local std::vector<const Features*> rows, cols;
     thread_local std::vector<double> d;
@@ -76,13 +85,18 @@ class MatrixJob {
  public:
   using Features = typename Policy::Features;
 
+  /// Rows [row_begin, row_end) of the matrix (every pair (i, j), row_begin <= i < row_end, i < j), into
+  /// `out` (whose offset is the first of those pairs).
   MatrixJob(const Dataset& ds, std::span<const double> weights, const DistanceMatrixOptions& opt, Policy policy,
-            DistanceMatrix& out)
+            std::uint32_t row_begin, std::uint32_t row_end, PackedOut out)
       : ds_(ds), weights_(weights), opt_(opt), policy_(std::move(policy)), out_(out) {
     for (const Clip& c : ds.clips)
       for (std::uint32_t f = 0; f < c.num_frames; ++f) frames_.push_back(c.frame(f));
     n_ = static_cast<std::uint32_t>(frames_.size());
-    total_ = DistanceMatrix::PackedSize(n_);
+    base_ = row_begin;
+    row_end_ = row_end;
+    m_ = n_ - base_;
+    total_ = DistanceMatrix::PairsBeforeRow(n_, row_end_) - DistanceMatrix::PairsBeforeRow(n_, row_begin);
   }
 
   std::uint64_t total() const { return total_; }
@@ -94,27 +108,28 @@ class MatrixJob {
   void Plan(unsigned threads) {
     const std::size_t per_frame = Features::BytesFor(ds_.topology.num_vertices, ds_.topology.num_triangles());
     per_frame_ = per_frame;
-    if (std::size_t(n_) * per_frame <= opt_.max_feature_bytes) {
-      block_ = std::max<std::uint32_t>(1, std::min(Policy::kResidentBlock, n_));
+    if (std::size_t(m_) * per_frame <= opt_.max_feature_bytes) {
+      block_ = std::max<std::uint32_t>(1, std::min(Policy::kResidentBlock, std::max(m_, 1u)));
       resident_ = true;
     } else {
       const std::size_t by_budget = opt_.max_feature_bytes / (std::size_t(2) * std::max(1u, threads) * per_frame);
       // At least 4 block rows per thread keeps the dynamic schedule (longest rows first) balanced.
-      const std::size_t by_balance = std::max<std::size_t>(1, n_ / (4 * std::max(1u, threads)));
+      const std::size_t by_balance = std::max<std::size_t>(1, (row_end_ - base_) / (4 * std::max(1u, threads)));
       block_ = static_cast<std::uint32_t>(std::max<std::size_t>(1, std::min(by_budget, by_balance)));
       resident_ = false;
     }
-    num_blocks_ = (n_ + block_ - 1) / block_;
+    num_blocks_ = (m_ + block_ - 1) / block_;
+    num_row_blocks_ = (row_end_ - base_ + block_ - 1) / block_;
   }
   bool resident() const { return resident_; }
   std::uint32_t block() const { return block_; }
-  std::uint32_t num_blocks() const { return num_blocks_; }
+  std::uint32_t num_blocks() const { return num_row_blocks_; }
   std::size_t feature_bytes(unsigned threads) const {
-    return resident_ ? std::size_t(n_) * per_frame_ : std::size_t(threads) * 2 * block_ * per_frame_;
+    return resident_ ? std::size_t(m_) * per_frame_ : std::size_t(threads) * 2 * block_ * per_frame_;
   }
 
   /// Resident mode, phase 1: allocates the feature slots (may throw std::bad_alloc).
-  void AllocateResident() { all_.resize(n_); }
+  void AllocateResident() { all_.resize(m_); }
   /// Resident mode, phase 1 worker: features of every frame, frames handed out dynamically.
   void FeatureWorker() {
     Guarded([this] { ComputeAllFeatures(); });
@@ -139,8 +154,8 @@ class MatrixJob {
     for (;;) {
       if (CheckCancel()) return;
       const std::uint32_t f = next_frame_.fetch_add(1, std::memory_order_relaxed);
-      if (f >= n_) return;
-      policy_.Features_(ds_, frames_[f], weights_, all_[f]);
+      if (f >= m_) return;
+      policy_.Features_(ds_, frames_[base_ + f], weights_, all_[f]);
     }
   }
 
@@ -148,13 +163,13 @@ class MatrixJob {
     std::vector<Features> scratch_a, scratch_b;
     for (;;) {
       const std::uint32_t bi = next_block_row_.fetch_add(1, std::memory_order_relaxed);
-      if (bi >= num_blocks_ || CheckCancel()) return;
+      if (bi >= num_row_blocks_ || CheckCancel()) return;
       const Features* fa = Block(bi, scratch_a);
       for (std::uint32_t bj = bi; bj < num_blocks_; ++bj) {
         if (CheckCancel()) return;
         const Features* fb = bj == bi ? fa : Block(bj, scratch_b);
-        const std::uint32_t i0 = bi * block_, i1 = std::min(n_, i0 + block_);
-        const std::uint32_t j0 = bj * block_, j1 = std::min(n_, j0 + block_);
+        const std::uint32_t i0 = base_ + bi * block_, i1 = std::min(row_end_, i0 + block_);
+        const std::uint32_t j0 = base_ + bj * block_, j1 = std::min(n_, j0 + block_);
         const std::uint64_t count = policy_.Pairs(fa, i0, i1, fb, j0, j1, out_);
         if (count) done_.fetch_add(count, std::memory_order_relaxed);
       }
@@ -169,7 +184,7 @@ class MatrixJob {
   /// Features of the frames of block b: the resident ones, or computed into `scratch`.
   const Features* Block(std::uint32_t b, std::vector<Features>& scratch) {
     if (resident_) return all_.data() + std::size_t(b) * block_;
-    const std::uint32_t f0 = b * block_, f1 = std::min(n_, f0 + block_);
+    const std::uint32_t f0 = base_ + b * block_, f1 = std::min(n_, f0 + block_);
     scratch.resize(block_);
     for (std::uint32_t f = f0; f < f1; ++f) policy_.Features_(ds_, frames_[f], weights_, scratch[f - f0]);
     return scratch.data();
@@ -179,13 +194,13 @@ class MatrixJob {
   std::span<const double> weights_;
   const DistanceMatrixOptions& opt_;
   Policy policy_;
-  DistanceMatrix& out_;
+  PackedOut out_;
   std::vector<FrameView> frames_;
-  std::uint32_t n_ = 0;
+  std::uint32_t n_ = 0, base_ = 0, row_end_ = 0, m_ = 0;  ///< frames; rows [base_, row_end_); frames from base_
   std::uint64_t total_ = 0;
   std::size_t per_frame_ = 0;
   bool resident_ = true;
-  std::uint32_t block_ = 1, num_blocks_ = 0;
+  std::uint32_t block_ = 1, num_blocks_ = 0, num_row_blocks_ = 0;
   std::vector<Features> all_;
   std::atomic<std::uint32_t> next_frame_{0}, next_block_row_{0};
   std::atomic<std::uint64_t> done_{0};
@@ -193,20 +208,23 @@ class MatrixJob {
 };
 
 template <class Policy>
-StatusOr<DistanceMatrix> Compute(const Dataset& ds, const DistanceMatrixOptions& opt, Policy policy,
-                                 DistanceMatrixStats* stats) {
+StatusOr<std::vector<float>> Compute(const Dataset& ds, std::uint32_t row_begin, std::uint32_t row_end,
+                                     const DistanceMatrixOptions& opt, Policy policy, DistanceMatrixStats* stats) {
   const Clock::time_point start = Clock::now();
   std::vector<double> weights;
   if (opt.weights == AlignmentWeights::kRestVertexArea) weights = VertexAreaWeights(ds.topology, ds.clips[0].frame(0));
-  DistanceMatrix out;
+  const std::uint32_t n = ds.num_frames();
+  const std::uint64_t first = DistanceMatrix::PairsBeforeRow(n, row_begin);
+  const std::uint64_t count = DistanceMatrix::PairsBeforeRow(n, row_end) - first;
+  std::vector<float> out;
   try {
-    out = DistanceMatrix(ds.num_frames());
+    out.assign(count, 0.0f);
   } catch (const std::bad_alloc&) {
-    return ResourceExhaustedError("cannot allocate the distance matrix of " + std::to_string(ds.num_frames()) +
-                                  " frames (" + std::to_string(DistanceMatrix::PackedSize(ds.num_frames()) * 4) +
-                                  " bytes)");
+    return ResourceExhaustedError("cannot allocate the distance matrix of " + std::to_string(n) + " frames, rows " +
+                                  std::to_string(row_begin) + "-" + std::to_string(row_end) + " (" +
+                                  std::to_string(count * 4) + " bytes)");
   }
-  MatrixJob<Policy> job(ds, weights, opt, std::move(policy), out);
+  MatrixJob<Policy> job(ds, weights, opt, std::move(policy), row_begin, row_end, PackedOut{out.data(), first, n});
   unsigned threads = WorkerCount(opt.threads, ds.num_frames());
   job.Plan(threads);
   threads =
@@ -245,7 +263,7 @@ StatusOr<DistanceMatrix> Compute(const Dataset& ds, const DistanceMatrixOptions&
     stats->blocked = !job.resident();
     stats->block_frames = job.block();
     stats->feature_bytes = job.feature_bytes(threads);
-    stats->matrix_bytes = out.bytes();
+    stats->matrix_bytes = out.size() * sizeof(float);
     stats->feature_seconds = feature_seconds;
     stats->total_seconds = Seconds(start);
   }
@@ -254,18 +272,28 @@ StatusOr<DistanceMatrix> Compute(const Dataset& ds, const DistanceMatrixOptions&
 
 }  // namespace
 
-StatusOr<DistanceMatrix> ComputeDistanceMatrix(const Dataset& dataset, const DistanceMatrixOptions& options,
-                                               DistanceMatrixStats* stats) {
+StatusOr<std::vector<float>> ComputeDistanceRows(const Dataset& dataset, std::uint32_t row_begin, std::uint32_t row_end,
+                                                 const DistanceMatrixOptions& options, DistanceMatrixStats* stats) {
   ESSGRAPH_RETURN_IF_ERROR(ValidateDataset(dataset).WithContext("distance matrix"));
+  if (row_begin > row_end || row_end > dataset.num_frames())
+    return InvalidArgumentError("distance rows " + std::to_string(row_begin) + "-" + std::to_string(row_end) +
+                                " outside the " + std::to_string(dataset.num_frames()) + " frames");
   const PoseKernel kernel = ResolvePoseKernel(options.kernel);
   if (stats) stats->kernel = kernel;
   if (kernel == PoseKernel::kScalar)
-    return options.compact_features ? Compute(dataset, options, ScalarPairs<float>{}, stats)
-                                    : Compute(dataset, options, ScalarPairs<double>{}, stats);
+    return options.compact_features ? Compute(dataset, row_begin, row_end, options, ScalarPairs<float>{}, stats)
+                                    : Compute(dataset, row_begin, row_end, options, ScalarPairs<double>{}, stats);
   KernelPairs policy;
   policy.kernel = kernel;
   policy.scales = KernelTriangleScales(dataset.topology, dataset.clips[0].frame(0));
-  return Compute(dataset, options, std::move(policy), stats);
+  return Compute(dataset, row_begin, row_end, options, std::move(policy), stats);
+}
+
+StatusOr<DistanceMatrix> ComputeDistanceMatrix(const Dataset& dataset, const DistanceMatrixOptions& options,
+                                               DistanceMatrixStats* stats) {
+  ESSGRAPH_ASSIGN_OR_RETURN(std::vector<float> packed,
+                            ComputeDistanceRows(dataset, 0, dataset.num_frames(), options, stats));
+  return DistanceMatrix(dataset.num_frames(), std::move(packed));
 }
 
 }  // namespace essgraph

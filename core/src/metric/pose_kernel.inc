@@ -24,9 +24,9 @@
 namespace essgraph::pose_kernel {
 namespace {
 
-constexpr std::size_t kChunk = 512;  ///< triangles per chunk: 32 frames x 8 arrays x 2 KB = 512 KB, in L2
-constexpr std::size_t kVertexChunk = 1024;     ///< vertices summed in float before the double sum
-constexpr std::size_t kMaxTile = 16;           ///< rows and columns of a tile
+constexpr std::size_t kChunk = 512;         ///< triangles per chunk: 32 frames x 8 arrays x 2 KB = 512 KB, in L2
+constexpr std::size_t kVertexChunk = 1024;  ///< vertices summed in float before the double sum
+constexpr std::size_t kMaxTile = 16;        ///< rows and columns of a tile
 constexpr double kInvSqrt2 = 0.7071067811865476;
 
 /// The 8 triangle arrays of one frame.
@@ -42,8 +42,14 @@ struct Arrays {
 };
 
 inline Arrays ArraysOf(const float* data, std::size_t padded) {
-  return {data, data + padded, data + 2 * padded, data + 3 * padded,
-          data + 4 * padded, data + 5 * padded, data + 6 * padded, data + 7 * padded};
+  return {data,
+          data + padded,
+          data + 2 * padded,
+          data + 3 * padded,
+          data + 4 * padded,
+          data + 5 * padded,
+          data + 6 * padded,
+          data + 7 * padded};
 }
 
 inline float Sqrtf(float x) { return __builtin_sqrtf(x); }

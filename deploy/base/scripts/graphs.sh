@@ -6,6 +6,11 @@
 #   graphs.sh wait         init container of the serving replicas: waits until every dataset's graph is
 #                          in the store (at most ESSGRAPH_WAIT_TIMEOUT_S; then the server builds it)
 #   graphs.sh list         prints "index name spec graph-file" for every dataset
+#   graphs.sh distances    one index of the sharded precompute's Indexed Job (deploy/components/
+#                          sharded-precompute): shard JOB_COMPLETION_INDEX of ESSGRAPH_SHARDS of the pose
+#                          distances of dataset ESSGRAPH_SHARD_DATASET, into SHARD_DIR/NAME
+#   graphs.sh assemble     the step after it: waits for every shard, builds the graph from them into the
+#                          store (where the server and `graphs.sh wait` look for it)
 #
 # Indices: 0 is the built-in character (essgraph-server always serves it), index i >= 1 is entry i-1
 # of the datasets file, so the Job's completions are 1 + the number of entries.
@@ -19,7 +24,9 @@
 # Environment: ESSGRAPH_DATASETS (default /etc/essgraph/datasets.json), ESSGRAPH_CACHE_DIR (default
 # /var/lib/essgraph/cache), ESSGRAPH_THREADS (graph build threads; default: the tool's, all cores),
 # ESSGRAPH_WAIT_TIMEOUT_S (default 1800), ESSGRAPH_WAIT_POLL_S (default 5), JOB_COMPLETION_INDEX
-# (set by Kubernetes for Indexed Jobs). Needs bash, jq and essgraph on PATH (all in the image).
+# (set by Kubernetes for Indexed Jobs); for the sharded precompute ESSGRAPH_SHARD_DATASET (the dataset's
+# index as above), ESSGRAPH_SHARDS (the shard count), ESSGRAPH_SHARD_DIR (default /var/lib/essgraph/shards)
+# and ESSGRAPH_ASSEMBLE_WAIT_S (default 86400); ESSGRAPH_SHARDED_DATASET (the index the precompute skips). Needs bash, jq and essgraph on PATH (all in the image).
 set -euo pipefail
 
 NAME="" SPEC=""
@@ -65,6 +72,10 @@ precompute() {
     log "index $i: nothing to do (the datasets file lists $((n - 1)) datasets besides builtin)"
     return 0
   fi
+  if [ "${ESSGRAPH_SHARDED_DATASET:-}" = "$i" ]; then
+    log "index $i: built by the sharded precompute (essgraph-distances, essgraph-assemble); nothing to do"
+    return 0
+  fi
   entry "$i"
   file="$(graph_file "$NAME" "$SPEC")"
   local threads=()
@@ -75,6 +86,39 @@ precompute() {
   essgraph graph build "$SPEC" --name "$NAME" --reuse "${threads[@]}" --out "$file"
   [ -s "$file" ] || die "index $i: $file was not written"
   log "index $i: done"
+}
+
+# The sharded precompute (docs/deploy.md, "Sharded precompute"): one dataset's distances over many pods.
+shard_dataset() {
+  local i="${ESSGRAPH_SHARD_DATASET:?ESSGRAPH_SHARD_DATASET is not set (the dataset index: 0 builtin, i entry i-1)}"
+  [ "$i" -lt "$(count)" ] || die "ESSGRAPH_SHARD_DATASET $i: the datasets file lists $(($(count) - 1)) besides builtin"
+  entry "$i"
+}
+
+distances() {
+  local k="${JOB_COMPLETION_INDEX:?JOB_COMPLETION_INDEX is not set (run as an Indexed Job)}"
+  local n="${ESSGRAPH_SHARDS:?ESSGRAPH_SHARDS is not set}" dir threads=()
+  shard_dataset
+  dir="${ESSGRAPH_SHARD_DIR:-/var/lib/essgraph/shards}/$NAME"
+  [ -n "${ESSGRAPH_THREADS:-}" ] && threads=(--threads "$ESSGRAPH_THREADS")
+  log "shard $k of $n of dataset '$NAME' ($SPEC) -> $dir"
+  # A valid shard already there is kept; a partial one was never written (atomic), so a retried pod
+  # computes only what is missing.
+  essgraph graph distances "$SPEC" --name "$NAME" --shards "$n" "${threads[@]}" --out "$dir"
+}
+
+assemble() {
+  local dir file threads=()
+  shard_dataset
+  dir="${ESSGRAPH_SHARD_DIR:-/var/lib/essgraph/shards}/$NAME"
+  file="$(graph_file "$NAME" "$SPEC")"
+  [ -n "${ESSGRAPH_THREADS:-}" ] && threads=(--threads "$ESSGRAPH_THREADS")
+  mkdir -p "$cache_dir"
+  log "dataset '$NAME': the graph from the shards in $dir -> $file"
+  essgraph graph build "$SPEC" --name "$NAME" --reuse "${threads[@]}" --distances "$dir" \
+    --wait-shards "${ESSGRAPH_ASSEMBLE_WAIT_S:-86400}" --out "$file"
+  [ -s "$file" ] || die "$file was not written"
+  log "dataset '$NAME': done; the shards in $dir may be deleted"
 }
 
 wait_all() {
@@ -118,5 +162,7 @@ case "${1:-}" in
   precompute) precompute ;;
   wait) wait_all ;;
   list) list ;;
-  *) echo "usage: graphs.sh precompute|wait|list" >&2; exit 2 ;;
+  distances) distances ;;
+  assemble) assemble ;;
+  *) echo "usage: graphs.sh precompute|wait|list|distances|assemble" >&2; exit 2 ;;
 esac

@@ -11,6 +11,7 @@
 #include "essgraph/data/dataset.h"
 #include "essgraph/graph/built_graph.h"
 #include "essgraph/graph/graph_stats.h"
+#include "essgraph/metric/distance_matrix.h"
 
 namespace essgraph {
 
@@ -29,6 +30,9 @@ struct GraphBuildOptions {
   MotionGraphOptions baseline_options;
   StageProgressFn progress;
   const std::atomic<bool>* cancel = nullptr;
+  /// Precomputed pose distances of the dataset (e.g. assembled from shards, distance_shards.h), used
+  /// instead of computing them; not owned. INVALID_ARGUMENT if its size is not the dataset's frame count.
+  const DistanceMatrix* distances = nullptr;
 };
 
 /// The distance scale alpha is relative to: the median of d(u, v) over u < v (0 if N < 2).

@@ -40,6 +40,8 @@ class DistanceMatrix {
   DistanceMatrix() = default;
   /// All distances 0. May throw std::bad_alloc (ComputeDistanceMatrix reports RESOURCE_EXHAUSTED instead).
   explicit DistanceMatrix(std::uint32_t n) : n_(n), packed_(PackedSize(n), 0.0f) {}
+  /// From its packed upper triangle. \pre packed.size() == PackedSize(n).
+  DistanceMatrix(std::uint32_t n, std::vector<float> packed) : n_(n), packed_(std::move(packed)) {}
 
   std::uint32_t size() const { return n_; }
   /// d(i, j) = d(j, i); 0 on the diagonal. \pre i, j < size().
@@ -52,8 +54,13 @@ class DistanceMatrix {
   void set(std::uint32_t i, std::uint32_t j, float d) { packed_[i < j ? Index(i, j) : Index(j, i)] = d; }
 
   /// Position of (i, j), i < j, in the packed upper triangle: rows of length n-1, n-2, ..., 1.
-  std::uint64_t Index(std::uint32_t i, std::uint32_t j) const {
-    return std::uint64_t(i) * (2 * std::uint64_t(n_) - i - 1) / 2 + (j - i - 1);
+  std::uint64_t Index(std::uint32_t i, std::uint32_t j) const { return PackedIndex(n_, i, j); }
+  static std::uint64_t PackedIndex(std::uint32_t n, std::uint32_t i, std::uint32_t j) {
+    return PairsBeforeRow(n, i) + (j - i - 1);
+  }
+  /// Pairs (i, j), i < j, in the rows before `row` (row <= n): where row `row` starts in the packed layout.
+  static std::uint64_t PairsBeforeRow(std::uint32_t n, std::uint32_t row) {
+    return std::uint64_t(row) * (2 * std::uint64_t(n) - row - 1) / 2;
   }
   static std::uint64_t PackedSize(std::uint32_t n) { return n < 2 ? 0 : std::uint64_t(n) * (n - 1) / 2; }
   /// The packed strict upper triangle (for serialisation): PackedSize(size()) floats.
@@ -104,6 +111,13 @@ struct DistanceMatrixStats {
   double feature_seconds = 0;  ///< resident mode: the up-front feature pass
   double total_seconds = 0;
 };
+
+/// Rows [row_begin, row_end) of the matrix: d(i, j) for row_begin <= i < row_end, i < j < N, in the packed
+/// order (PackedIndex(N, i, j) - PairsBeforeRow(N, row_begin)), the same bits as ComputeDistanceMatrix's.
+/// INVALID_ARGUMENT for rows outside the dataset; otherwise the errors of ComputeDistanceMatrix.
+StatusOr<std::vector<float>> ComputeDistanceRows(const Dataset& dataset, std::uint32_t row_begin, std::uint32_t row_end,
+                                                 const DistanceMatrixOptions& options = {},
+                                                 DistanceMatrixStats* stats = nullptr);
 
 /// Computes d(i, j) for all frames of the dataset (pose_distance.h, b aligned onto a on the floor).
 /// Errors: the dataset's ValidateDataset error; CANCELLED; RESOURCE_EXHAUSTED if the matrix cannot be
