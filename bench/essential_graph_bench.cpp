@@ -94,6 +94,7 @@ void BM_Auto(benchmark::State& s) { Run(s, ApspMethod::kAuto); }
 void Args(benchmark::internal::Benchmark* b) {
   for (int n : {600, 1500})
     for (int a : {5, 20, 50, 200, 500}) b->Args({n, a});
+  b->Args({3000, 5});  // the size of bandai3000, sparse
 }
 
 }  // namespace

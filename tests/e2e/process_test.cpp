@@ -158,12 +158,14 @@ TEST(AcrossProcesses, StreamedClipEqualsTheOfflineClipWithinTheQuantisationBound
 
 /// A small dataset (the built-in walk and run clips, 106 frames, written as binary PLY, exact) whose graph
 /// builds in a few seconds, and the servers' datasets config naming it "tiny".
-fs::path MakeTinyDataset(const fs::path& dir) {
+/// "tiny": the built-in walk and run as PLY frames (with `all_clips`, every built-in clip: a graph that
+/// takes long enough to build that two servers started together are both still building it).
+fs::path MakeTinyDataset(const fs::path& dir, bool all_clips = false) {
   auto builtin = LoadDataset("builtin");
   EXPECT_TRUE(builtin.ok()) << builtin.status().ToString();
   json clips = json::array();
   for (const Clip& clip : builtin->clips) {
-    if (clip.name != "walk" && clip.name != "run") continue;
+    if (!all_clips && clip.name != "walk" && clip.name != "run") continue;
     const fs::path out = dir / "tiny" / clip.name;
     fs::create_directories(out);
     for (std::uint32_t f = 0; f < clip.num_frames; ++f) {
@@ -205,10 +207,12 @@ std::string CheckCacheFile(const fs::path& file, const std::string& name, const 
 TEST(AcrossProcesses, TwoServersOnOneCacheDirectoryLeaveOneValidGraphPerDatasetAndAThirdReusesIt) {
   ASSERT_TRUE(fs::exists(kSeed)) << "the build_builtin_graph fixture did not run: " << kSeed;
   const fs::path dir = FreshDir("shared-cache");
-  const fs::path config = MakeTinyDataset(dir);
+  // Every built-in clip: with walk and run alone the graph is built in a fraction of a second, and the
+  // second server, started a little later on a busy machine, could find it already written.
+  const fs::path config = MakeTinyDataset(dir, /*all_clips=*/true);
   const fs::path cache = dir / "cache";
-  // The built-in character is always served and takes ~17 s to build on 2 cores (twice that for two
-  // servers at once), so its graph is seeded; the cache holds no graph of "tiny", which both servers build.
+  // The built-in character is always served; its graph is seeded. The cache holds no graph of "tiny",
+  // which both servers build.
   server::inproc::SeedBuiltinCache(cache);
   ASSERT_EQ(CountFiles(cache, ".esg"), 1u);
   const std::vector<std::string> args{"--datasets", config.string()};

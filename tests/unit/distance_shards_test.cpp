@@ -65,7 +65,8 @@ TEST(DistanceShards, RowsOfAnyRangeAreTheFullMatrixBits) {
     ASSERT_TRUE(rows.ok()) << rows.status().ToString();
     const std::uint64_t first = DistanceMatrix::PairsBeforeRow(41, a);
     ASSERT_EQ(rows->size(), DistanceMatrix::PairsBeforeRow(41, b) - first);
-    EXPECT_TRUE(std::equal(rows->begin(), rows->end(), full->packed().begin() + std::ptrdiff_t(first))) << a << "-" << b;
+    EXPECT_TRUE(std::equal(rows->begin(), rows->end(), full->packed().begin() + std::ptrdiff_t(first)))
+        << a << "-" << b;
   }
   EXPECT_THAT(ComputeDistanceRows(ds, 3, 42).status(), StatusIs(StatusCode::kInvalidArgument));
   EXPECT_THAT(ComputeDistanceRows(ds, 9, 8).status(), StatusIs(StatusCode::kInvalidArgument));
@@ -80,7 +81,8 @@ TEST(DistanceShards, AssembledShardsAreTheMatrixAndEveryBadShardIsRefused) {
   for (std::uint32_t k : {0u, 2u}) ASSERT_TRUE(ComputeDistanceShard(ds, k, 3, dir).ok());
   auto partial = AssembleDistanceShards(ds, dir);
   EXPECT_THAT(partial.status(), StatusIs(StatusCode::kNotFound));
-  EXPECT_NE(partial.status().message().find("1 of 3 shards missing (1)"), std::string::npos) << partial.status().ToString();
+  EXPECT_NE(partial.status().message().find("1 of 3 shards missing (1)"), std::string::npos)
+      << partial.status().ToString();
   auto one = ComputeDistanceShard(ds, 1, 3, dir);
   ASSERT_TRUE(one.ok());
   EXPECT_FALSE(one->kept);

@@ -1,6 +1,7 @@
 #include "essgraph/graph/essential_graph.h"
 
 #include <algorithm>
+#include <cassert>
 #include <chrono>
 #include <cmath>
 #include <numeric>
@@ -44,19 +45,80 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+/// A candidate shortest path s -> t of length d whose last step leaves `via` (s for the direct edge),
+/// 16 bytes. Popped in the order (d, s, t, via), so that ties are broken the same way on every run.
 struct Candidate {
   float d;
   std::uint32_t s, t;
-  std::uint32_t via;  ///< last node before t on the path (s for a direct edge)
-  bool direct;
-  // Min-heap order, deterministic on ties.
-  bool operator>(const Candidate& o) const {
-    if (d != o.d) return d > o.d;
-    if (s != o.s) return s > o.s;
-    if (t != o.t) return t > o.t;
-    return via > o.via;
+  std::uint32_t via_direct;  ///< via, and in the top bit whether this is the direct edge s -> t
+  static constexpr std::uint32_t kDirect = 0x80000000u;
+  std::uint32_t via() const { return via_direct & ~kDirect; }
+  bool direct() const { return (via_direct & kDirect) != 0; }
+  /// The tie order among candidates of equal d.
+  bool TieBefore(const Candidate& o) const {
+    if (s != o.s) return s < o.s;
+    if (t != o.t) return t < o.t;
+    return via() < o.via();
   }
 };
+
+/// A monotone priority queue for candidates (a radix heap on the bits of d, which order like the values
+/// for d >= 0): hidden paths pops lengths in non-decreasing order and never pushes one below the last
+/// popped, so a push is O(1) and a pop O(32) amortised, against O(log size) cache misses in a binary
+/// heap of N^2 entries (measured: BENCHMARKS.md, "Essential graph"). Bucket 0 holds the candidates of the
+/// current length, sorted so that they leave in the tie order.
+class CandidateQueue {
+ public:
+  bool empty() const { return size_ == 0; }
+  std::size_t size() const { return size_; }
+  /// \pre c.d >= the last popped length (hidden paths only offers extensions of settled paths).
+  void push(const Candidate& c) {
+    const std::uint32_t key = Key(c);
+    assert(key >= last_);
+    const int b = Bucket(key);
+    if (b == 0) {
+      // Equal to the current length (a step too small to change d in float): keep bucket 0 in order.
+      auto& b0 = buckets_[0];
+      b0.insert(std::upper_bound(b0.begin(), b0.end(), c,
+                                 [](const Candidate& x, const Candidate& y) { return y.TieBefore(x); }),
+                c);
+    } else {
+      buckets_[b].push_back(c);
+    }
+    ++size_;
+  }
+  /// The least candidate. \pre !empty().
+  Candidate pop() {
+    if (buckets_[0].empty()) Refill();
+    const Candidate c = buckets_[0].back();
+    buckets_[0].pop_back();
+    --size_;
+    return c;
+  }
+
+ private:
+  static std::uint32_t Key(const Candidate& c) { return __builtin_bit_cast(std::uint32_t, c.d); }
+  int Bucket(std::uint32_t key) const { return key == last_ ? 0 : 32 - __builtin_clz(key ^ last_); }
+  void Refill() {
+    int b = 1;
+    while (buckets_[b].empty()) ++b;
+    auto& from = buckets_[b];
+    std::uint32_t least = Key(from[0]);
+    for (const Candidate& c : from) least = std::min(least, Key(c));
+    last_ = least;
+    for (const Candidate& c : from) buckets_[Bucket(Key(c))].push_back(c);
+    from.clear();
+    // Descending in the tie order: the least leaves first, from the back.
+    std::sort(buckets_[0].begin(), buckets_[0].end(),
+              [](const Candidate& x, const Candidate& y) { return y.TieBefore(x); });
+  }
+
+  std::vector<Candidate> buckets_[33];
+  std::uint32_t last_ = 0;
+  std::size_t size_ = 0;
+};
+
+constexpr float kSettled = -1.0f;  ///< tent[] of a settled pair
 
 /// Returns false when the essential fraction crossed `switch_edges` (caller falls back to dense).
 StatusOr<bool> HiddenPaths(const SquareMatrix& cost, std::uint64_t switch_edges, const EssentialGraphOptions& opt,
@@ -65,7 +127,9 @@ StatusOr<bool> HiddenPaths(const SquareMatrix& cost, std::uint64_t switch_edges,
   const std::size_t nn = std::size_t(n) * n;
   g.dist = SquareMatrix(n, kInfCost);
   g.next.assign(nn, kNoNode);
-  std::vector<std::uint8_t> settled(nn, 0);
+  // tent[s n + t]: the best length queued for s -> t, starting at the direct edge's (which is queued
+  // lazily), kSettled once settled. One array for both tests of every offer.
+  std::vector<float> tent(cost.v);
   std::vector<std::vector<std::uint32_t>> ess_out(n), settled_in(n);
   // Each row's direct edges, sorted by cost: they enter the queue one at a time.
   std::vector<std::vector<std::uint32_t>> order(n);
@@ -78,26 +142,25 @@ StatusOr<bool> HiddenPaths(const SquareMatrix& cost, std::uint64_t switch_edges,
     std::sort(o.begin(), o.end(),
               [&](std::uint32_t a, std::uint32_t b) { return row[a] != row[b] ? row[a] < row[b] : a < b; });
     g.dist(s, s) = 0;
-    settled[std::size_t(s) * n + s] = 1;
+    tent[std::size_t(s) * n + s] = kSettled;
   }
-  std::priority_queue<Candidate, std::vector<Candidate>, std::greater<>> heap;
+  CandidateQueue heap;
   auto push_direct = [&](std::uint32_t s) {
     auto& c = cursor[s];
-    while (c < order[s].size() && settled[std::size_t(s) * n + order[s][c]]) ++c;
+    const float* ts = tent.data() + std::size_t(s) * n;
+    while (c < order[s].size() && ts[order[s][c]] == kSettled) ++c;
     if (c < order[s].size()) {
       const std::uint32_t t = order[s][c++];
-      heap.push({cost(s, t), s, t, s, true});
+      heap.push({cost(s, t), s, t, s | Candidate::kDirect});
     }
   };
   for (std::uint32_t s = 0; s < n; ++s) push_direct(s);
-  // Tentative distances through essential edges (direct edges are only in the queue).
-  std::vector<float> tent(nn, kInfCost);
   auto offer = [&](std::uint32_t s, std::uint32_t t, std::uint32_t via, float d) {
-    const std::size_t k = std::size_t(s) * n + t;
-    // Not better than what is queued already, or than the direct edge (queued lazily): drop it.
-    if (settled[k] || !(d < tent[k]) || !(d < cost.v[k])) return;
-    tent[k] = d;
-    heap.push({d, s, t, via, false});
+    float& best = tent[std::size_t(s) * n + t];
+    // Settled, or not better than what is queued already or than the direct edge: drop it.
+    if (!(d < best)) return;
+    best = d;
+    heap.push({d, s, t, via});
   };
 
   const std::uint64_t total = std::uint64_t(n) * (n - 1);
@@ -105,14 +168,14 @@ StatusOr<bool> HiddenPaths(const SquareMatrix& cost, std::uint64_t switch_edges,
   const auto t0 = Clock::now();
   auto last = t0;
   while (!heap.empty()) {
-    const Candidate c = heap.top();
-    heap.pop();
-    if (c.direct) push_direct(c.s);
+    const Candidate c = heap.pop();
+    if (c.direct()) push_direct(c.s);
     const std::size_t k = std::size_t(c.s) * n + c.t;
-    if (settled[k]) continue;
-    settled[k] = 1;
+    if (tent[k] == kSettled) continue;
+    tent[k] = kSettled;
+    const std::uint32_t via = c.via();
     g.dist.v[k] = c.d;
-    g.next[k] = c.via == c.s ? c.t : g.next[std::size_t(c.s) * n + c.via];
+    g.next[k] = via == c.s ? c.t : g.next[std::size_t(c.s) * n + via];
     ++settled_count;
     // The direct edge is essential when it is itself a shortest path.
     if (cost(c.s, c.t) <= c.d) {

@@ -84,8 +84,8 @@ Status CheckAgainst(const ShardFile& s, const Dataset& ds, std::uint64_t hash, c
   const ShardRange want = PlanShard(ds.num_frames(), s.range.index, s.range.count);
   if (want.row_begin != s.range.row_begin || want.row_end != s.range.row_end)
     return FailedPreconditionError(file.string() + ": rows " + std::to_string(s.range.row_begin) + "-" +
-                                   std::to_string(s.range.row_end) + " are not shard " +
-                                   std::to_string(s.range.index) + " of " + std::to_string(s.range.count));
+                                   std::to_string(s.range.row_end) + " are not shard " + std::to_string(s.range.index) +
+                                   " of " + std::to_string(s.range.count));
   return Status::Ok();
 }
 
@@ -147,8 +147,8 @@ StatusOr<ShardResult> ComputeDistanceShard(const Dataset& dataset, std::uint32_t
   }
   fs::create_directories(dir, ec);
   if (ec) return UnavailableError("cannot create " + dir.string() + ": " + ec.message());
-  ESSGRAPH_ASSIGN_OR_RETURN(std::vector<float> rows, ComputeDistanceRows(dataset, out.range.row_begin,
-                                                                         out.range.row_end, options, &out.stats));
+  ESSGRAPH_ASSIGN_OR_RETURN(std::vector<float> rows,
+                            ComputeDistanceRows(dataset, out.range.row_begin, out.range.row_end, options, &out.stats));
   const json meta = {{"dataset", dataset.name},
                      {"dataset_hash", HexU64(DatasetContentHash(dataset))},
                      {"frames", dataset.num_frames()},

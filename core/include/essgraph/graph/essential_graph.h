@@ -6,7 +6,10 @@
 // - kHiddenPaths: McGeoch's essential-subgraph algorithm (Algorithmica 13, 1995; the "hidden paths" of
 //   Karger, Koller & Phillips). All sources advance together in one priority queue in global order of
 //   distance; only essential edges are ever relaxed, so the work is O(N s + N^2 log N) for s essential
-//   edges. Each row's direct edges enter the queue lazily, in sorted order, so the queue stays small.
+//   edges. Each row's direct edges enter the queue lazily, in sorted order, so the queue stays small. The
+//   queue is a radix heap on the bits of the length (lengths pop in non-decreasing order), ties broken by
+//   (source, target, via) so that every run gives the same graph. At motion-graph densities the N s term
+//   dominates: s = 5 % of N^2 makes it 0.05 N^3 cache-missing offers, so dense wins from a few percent.
 // - kDense: Floyd-Warshall over the N x N matrix, O(N^3) but branch-free, vectorised and threaded.
 // kAuto estimates the essential fraction from 16 sampled rows (exact single-source runs, O(16 N^2)) and
 // runs hidden paths below `dense_switch_fraction`, dense above (crossover measured in BENCHMARKS.md);
