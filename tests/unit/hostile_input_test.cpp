@@ -175,6 +175,21 @@ TEST(HostileMesh, PlyAsciiListCountsMustBeBackedByTheFile) {
   EXPECT_THAT(ReadMeshFile(q), StatusIs(StatusCode::kInvalidArgument, HasSubstr("'three'")));
   const fs::path r = Write(testing::ScratchDir() / "short.ply", header + "0 0 0\n1 0 0\n0 1 0\n");
   EXPECT_THAT(ReadMeshFile(r), StatusIs(StatusCode::kInvalidArgument, HasSubstr("ends inside element 'face'")));
+  // Found by the same harness: "0-1" in a vertex line, which stream extraction reads as two integers.
+  const std::string int_header =
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty int32 z\n"
+      "element face 1\nproperty list uchar int vertex_indices\nend_header\n";
+  const fs::path dash = Write(testing::ScratchDir() / "dash.ply", int_header + "0 0 0-1\n0 1 0\n1 1 0\n3 0 1 2\n");
+  EXPECT_THAT(ReadMeshFile(dash), StatusIs(StatusCode::kInvalidArgument, HasSubstr("'0-1'")));
+  // A value of the wrong kind, a count beyond its type, and nan where stream extraction stops.
+  const fs::path real = Write(testing::ScratchDir() / "real.ply", header + "0 0 0\n1 0 0\n0 1 0\n3 0 1.5 2\n");
+  EXPECT_THAT(ReadMeshFile(real), StatusIs(StatusCode::kInvalidArgument, HasSubstr("'1.5'")));
+  std::string many = header + "0 0 0\n1 0 0\n0 1 0\n256";
+  for (int i = 0; i < 256; ++i) many += " 0";
+  const fs::path big = Write(testing::ScratchDir() / "uchar.ply", many + "\n");
+  EXPECT_THAT(ReadMeshFile(big), StatusIs(StatusCode::kInvalidArgument, HasSubstr("'256'")));
+  const fs::path nan = Write(testing::ScratchDir() / "nan.ply", header + "0 nan 0\n1 0 0\n0 1 0\n3 0 1 2\n");
+  EXPECT_THAT(ReadMeshFile(nan), StatusIs(StatusCode::kInvalidArgument, HasSubstr("'nan'")));
   // The well-formed file reads.
   const fs::path ok = Write(testing::ScratchDir() / "fine.ply", header + "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
   ASSERT_THAT(ReadMeshFile(ok), IsOk());

@@ -236,7 +236,12 @@ Status CheckPlyHeader(const fs::path& path) {
     std::uint64_t count = 0;
     std::uint64_t bytes = 0;  ///< least bytes of one element
     std::size_t line = 0;
-    std::vector<bool> lists;  ///< per property: a list (count, then that many values)
+    struct Property {
+      bool list = false;            ///< a count, then that many values
+      bool real = false;            ///< the (list's) values are float / double, else integers
+      std::uint64_t max_count = 0;  ///< a list's count type's largest value
+    };
+    std::vector<Property> properties;
   };
   std::vector<Element> elements;
   auto fail = [&](const std::string& what) { return ObjError(path, line, what); };
@@ -288,7 +293,17 @@ Status CheckPlyHeader(const fs::path& path) {
         return fail("expected 'property TYPE NAME' or 'property list TYPE TYPE NAME' with PLY types, got '" +
                     text_guard::Printable(l) + "'");
       elements.back().bytes += ascii ? 1 : static_cast<std::uint64_t>(PlyTypeBytes(tok[1 + list]));
-      elements.back().lists.push_back(list);
+      const std::string_view value_type = tok[list ? 3 : 1];
+      const bool real = value_type.substr(0, 5) == "float" || value_type.substr(0, 6) == "double";
+      std::uint64_t max_count = 0;
+      if (list) {
+        const std::string_view ct = tok[2];
+        if (ct.substr(0, 5) == "float" || ct.substr(0, 6) == "double")
+          return fail("a PLY list count of type '" + text_guard::Printable(ct) + "' (counts are integers)");
+        const int bytes = PlyTypeBytes(ct);
+        max_count = bytes >= 4 ? 0x7fffffffu : (std::uint64_t(1) << (8 * bytes - (ct[0] == 'u' ? 0 : 1))) - 1;
+      }
+      elements.back().properties.push_back({list, real, max_count});
     } else {
       return fail("unknown PLY header line '" + text_guard::Printable(l) + "'");
     }
@@ -305,10 +320,11 @@ Status CheckPlyHeader(const fs::path& path) {
                   std::to_string(body) + " bytes after the header");
   }
   if (!ascii) return Status::Ok();
-  // ASCII: OpenMesh reads the body as a stream of words and sizes every list by its count word, so a count
-  // the file cannot back (0444444444444 after a short vertex line: a 1 GB allocation, found by the
-  // mesh_reader harness) is refused here: the words are walked as OpenMesh walks them, and every list
-  // count must be a whole number no larger than the words left.
+  // ASCII: OpenMesh reads the body with stream extraction and sizes every list by its count, so a count the
+  // file cannot back (0444444444444 after a short vertex line; "0-1" read as two integers, found by the
+  // mesh_reader harness: 1 GB allocations) is refused here. Every value must be one whitespace-separated
+  // word that is a number of its property's kind (so that stream extraction reads exactly that word), and
+  // every list count a whole number within its type and no larger than the words left.
   std::vector<std::pair<std::string_view, std::size_t>> words;  // word, line
   {
     std::size_t at = pos, word_line = header_lines + 1;
@@ -325,24 +341,39 @@ Status CheckPlyHeader(const fs::path& path) {
       at = e;
     }
   }
+  auto is_value = [](std::string_view word, bool real) {
+    if (!real) return text_number::ParseNumber<std::int64_t>(word).has_value();
+    // Digits, sign, point and exponent only: stream extraction reads neither "inf" nor "nan".
+    return word.find_first_not_of("0123456789+-.eE") == std::string_view::npos &&
+           text_number::ParseNumber<double>(word).has_value();
+  };
   std::size_t w = 0;
   for (const Element& e : elements)
     for (std::uint64_t k = 0; k < e.count; ++k)
-      for (bool list : e.lists) {
+      for (const Element::Property& prop : e.properties) {
+        const std::string where = " of element '" + text_guard::Printable(e.name) + "' " + std::to_string(k);
         if (w >= words.size()) {
           line = words.empty() ? header_lines : words.back().second;
           return fail("the PLY body ends inside element '" + text_guard::Printable(e.name) + "' " + std::to_string(k));
         }
-        if (!list) {
+        line = words[w].second;
+        if (!prop.list) {
+          if (!is_value(words[w].first, prop.real))
+            return fail("PLY value '" + text_guard::Printable(words[w].first) + "'" + where + " is not " +
+                        (prop.real ? "a number" : "an integer"));
           ++w;
           continue;
         }
-        line = words[w].second;
         const auto n = text_number::ParseNumber<std::uint64_t>(words[w].first);
-        if (!n || *n > words.size() - w - 1)
-          return fail("PLY list count '" + text_guard::Printable(words[w].first) + "' of element '" +
-                      text_guard::Printable(e.name) + "' " + std::to_string(k) + " is not a count the file holds (" +
-                      std::to_string(words.size() - w - 1) + " words left)");
+        if (!n || *n > prop.max_count || *n > words.size() - w - 1)
+          return fail("PLY list count '" + text_guard::Printable(words[w].first) + "'" + where +
+                      " is not a count the file holds (" + std::to_string(words.size() - w - 1) + " words left)");
+        for (std::uint64_t i = 1; i <= *n; ++i)
+          if (!is_value(words[w + i].first, prop.real)) {
+            line = words[w + i].second;
+            return fail("PLY list value '" + text_guard::Printable(words[w + i].first) + "'" + where + " is not " +
+                        (prop.real ? "a number" : "an integer"));
+          }
         w += 1 + *n;
       }
   return Status::Ok();
