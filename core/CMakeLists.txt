@@ -70,8 +70,9 @@ target_link_libraries(essgraph_core
   PRIVATE OpenMeshCore nlohmann_json::nlohmann_json essgraph_warnings)
 target_compile_definitions(essgraph_core PRIVATE _USE_MATH_DEFINES)
 # No multiply-add is fused behind the code's back: gcc fuses across statements by default, clang within one
-# expression, so on a target whose baseline has FMA (aarch64, -march=native) the two would compute different
-# bits. The AVX2 + FMA kernel below is the one exception, fused by design.
+# expression, so on a target whose baseline has FMA (aarch64, or a build tuned to the host CPU) the two would
+# compute different bits. The geodesic AVX2 + FMA kernel below is the one exception, fused by design (the
+# pose kernels write their FMAs out).
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options(essgraph_core PRIVATE -ffp-contract=off)
 endif()

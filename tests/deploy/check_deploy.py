@@ -904,10 +904,30 @@ def check_graph_script(repo: Path, objs: list[dict], c: Checker) -> None:
 
 # ---- render ------------------------------------------------------------------------------------------
 
+def render_checked(kubectl: str, path: Path, where: str, repo: Path, c: Checker) -> tuple[list[dict], dict] | None:
+    """`kubectl kustomize path`, then the checks every rendering gets (objects, datasets file, Jobs); the
+    objects and the ConfigMaps by name, or None if it does not render."""
+    try:
+        r = subprocess.run([kubectl, "kustomize", str(path)], capture_output=True, text=True, timeout=180)
+    except subprocess.TimeoutExpired:
+        c.fail(f"kubectl kustomize {where} timed out")
+        return None
+    if not c.ok(r.returncode == 0, f"kubectl kustomize {where} renders: {r.stderr.strip()[:2000]}"):
+        return None
+    objs = [o for o in yaml.safe_load_all(r.stdout) if o]
+    print(f"ok: kubectl kustomize {where}: {len(objs)} objects")
+    cms = {o["metadata"]["name"]: o for o in objs if o.get("kind") == "ConfigMap"}
+    check_objects([(where, o) for o in objs], c, repo, where, configmaps=set(cms))
+    ds = next((o for n, o in cms.items() if n.startswith("essgraph-datasets")), None)
+    n = check_datasets_file(ds["data"]["datasets.json"], c, f"{where} (rendered)") if ds else -1
+    c.ok(ds is not None, f"{where}: the datasets ConfigMap is rendered")
+    check_jobs(objs, n, c, where)
+    return objs, cms
+
+
 def render_with_component(repo: Path, overlay: Path, comp: Path, kubectl: str, c: Checker) -> None:
     """An overlay with a component added, rendered from a copy of deploy/ (the repository is not touched),
-    and the Jobs checked: what a user gets who adds the component to that overlay."""
-    import tempfile
+    and checked: what a user gets who adds the component to that overlay."""
     with tempfile.TemporaryDirectory() as tmp:
         copy = Path(tmp) / "deploy"
         shutil.copytree(repo / "deploy", copy)
@@ -916,18 +936,10 @@ def render_with_component(repo: Path, overlay: Path, comp: Path, kubectl: str, c
         k.setdefault("components", []).append(os.path.relpath(copy / comp.relative_to(repo / "deploy"), o))
         (o / "kustomization.yaml").write_text(yaml.safe_dump(k))
         where = f"{overlay.relative_to(repo)} + {comp.relative_to(repo)}"
-        r = subprocess.run([kubectl, "kustomize", str(o)], capture_output=True, text=True, timeout=180)
-        if not c.ok(r.returncode == 0, f"kubectl kustomize {where} renders: {r.stderr.strip()[:2000]}"):
-            return
-        objs = [x for x in yaml.safe_load_all(r.stdout) if x]
-        print(f"ok: kubectl kustomize {where}: {len(objs)} objects")
-        cms = {x["metadata"]["name"]: x for x in objs if x.get("kind") == "ConfigMap"}
-        check_objects([(where, x) for x in objs], c, repo, where, configmaps=set(cms))
-        ds = next((x for n, x in cms.items() if n.startswith("essgraph-datasets")), None)
-        n = check_datasets_file(ds["data"]["datasets.json"], c, f"{where} (rendered)") if ds else -1
-        check_jobs(objs, n, c, where)
-        c.ok(any((x["metadata"].get("labels") or {}).get("app.kubernetes.io/component") == "precompute-shards"
-                 for x in objs if x.get("kind") == "Job"), f"{where}: the shard Job is rendered")
+        rendered = render_checked(kubectl, o, where, repo, c)
+        if rendered:
+            c.ok(any((x["metadata"].get("labels") or {}).get("app.kubernetes.io/component") == "precompute-shards"
+                     for x in rendered[0] if x.get("kind") == "Job"), f"{where}: the shard Job is rendered")
 
 
 def render_part(repo: Path, c: Checker) -> int:
@@ -941,21 +953,10 @@ def render_part(repo: Path, c: Checker) -> int:
         rel = d.relative_to(repo)
         if kusts[d].get("kind") == "Component":
             continue  # rendered as part of the overlays that use it
-        try:
-            r = subprocess.run([kubectl, "kustomize", str(d)], capture_output=True, text=True, timeout=180)
-        except subprocess.TimeoutExpired:
-            c.fail(f"kubectl kustomize {rel} timed out")
+        rendered = render_checked(kubectl, d, str(rel), repo, c)
+        if not rendered:
             continue
-        if not c.ok(r.returncode == 0, f"kubectl kustomize {rel} renders: {r.stderr.strip()[:2000]}"):
-            continue
-        objs = [o for o in yaml.safe_load_all(r.stdout) if o]
-        print(f"ok: kubectl kustomize {rel}: {len(objs)} objects")
-        cms = {o["metadata"]["name"]: o for o in objs if o.get("kind") == "ConfigMap"}
-        check_objects([(str(rel), o) for o in objs], c, repo, str(rel), configmaps=set(cms))
-        ds = next((o for n, o in cms.items() if n.startswith("essgraph-datasets")), None)
-        n = check_datasets_file(ds["data"]["datasets.json"], c, f"{rel} (rendered)") if ds else -1
-        c.ok(ds is not None, f"{rel}: the datasets ConfigMap is rendered")
-        check_jobs(objs, n, c, str(rel))
+        objs, cms = rendered
         envoy = next((o for n_, o in cms.items() if "envoy.yaml" in (o.get("data") or {})), None)
         if c.ok(envoy is not None, f"{rel}: the Envoy ConfigMap is rendered"):
             check_envoy(envoy["data"]["envoy.yaml"], objs, c, str(rel))

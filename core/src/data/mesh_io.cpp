@@ -218,6 +218,84 @@ int PlyTypeBytes(std::string_view t) {
   return 0;
 }
 
+/// One element of a PLY header.
+struct PlyElement {
+  std::string name;
+  std::uint64_t count = 0;
+  std::uint64_t bytes = 0;  ///< least bytes of one element
+  std::size_t line = 0;
+  struct Property {
+    bool list = false;            ///< a count, then that many values
+    bool real = false;            ///< the (list's) values are float / double, else integers
+    std::uint64_t max_count = 0;  ///< a list's count type's largest value
+  };
+  std::vector<Property> properties;
+};
+
+/// The body of an ASCII PLY file from byte `pos` on (line header_lines + 1), against its header.
+Status CheckPlyAsciiBody(const fs::path& path, std::string_view text, std::size_t pos, std::size_t header_lines,
+                         const std::vector<PlyElement>& elements) {
+  std::size_t line = header_lines;
+  auto fail = [&](const std::string& what) { return ObjError(path, line, what); };
+  // ASCII: OpenMesh reads the body with stream extraction and sizes every list by its count, so a count the
+  // file cannot back (0444444444444 after a short vertex line; "0-1" read as two integers, found by the
+  // mesh_reader harness: 1 GB allocations) is refused here. Every value must be one whitespace-separated
+  // word that is a number of its property's kind (so that stream extraction reads exactly that word), and
+  // every list count a whole number within its type and no larger than the words left.
+  std::vector<std::pair<std::string_view, std::size_t>> words;  // word, line
+  {
+    std::size_t at = pos, word_line = header_lines + 1;
+    while (at < text.size()) {
+      const char c = text[at];
+      if (c == '\n') ++word_line;
+      if (std::isspace(static_cast<unsigned char>(c))) {
+        ++at;
+        continue;
+      }
+      std::size_t e = at;
+      while (e < text.size() && !std::isspace(static_cast<unsigned char>(text[e]))) ++e;
+      words.emplace_back(text.substr(at, e - at), word_line);
+      at = e;
+    }
+  }
+  auto is_value = [](std::string_view word, bool real) {
+    if (!real) return text_number::ParseNumber<std::int64_t>(word).has_value();
+    // Digits, sign, point and exponent only: stream extraction reads neither "inf" nor "nan".
+    return word.find_first_not_of("0123456789+-.eE") == std::string_view::npos &&
+           text_number::ParseNumber<double>(word).has_value();
+  };
+  std::size_t w = 0;
+  for (const PlyElement& e : elements)
+    for (std::uint64_t k = 0; k < e.count; ++k)
+      for (const PlyElement::Property& prop : e.properties) {
+        const std::string where = " of element '" + text_guard::Printable(e.name) + "' " + std::to_string(k);
+        if (w >= words.size()) {
+          line = words.empty() ? header_lines : words.back().second;
+          return fail("the PLY body ends inside element '" + text_guard::Printable(e.name) + "' " + std::to_string(k));
+        }
+        line = words[w].second;
+        if (!prop.list) {
+          if (!is_value(words[w].first, prop.real))
+            return fail("PLY value '" + text_guard::Printable(words[w].first) + "'" + where + " is not " +
+                        (prop.real ? "a number" : "an integer"));
+          ++w;
+          continue;
+        }
+        const auto n = text_number::ParseNumber<std::uint64_t>(words[w].first);
+        if (!n || *n > prop.max_count || *n > words.size() - w - 1)
+          return fail("PLY list count '" + text_guard::Printable(words[w].first) + "'" + where +
+                      " is not a count the file holds (" + std::to_string(words.size() - w - 1) + " words left)");
+        for (std::uint64_t i = 1; i <= *n; ++i)
+          if (!is_value(words[w + i].first, prop.real)) {
+            line = words[w + i].second;
+            return fail("PLY list value '" + text_guard::Printable(words[w + i].first) + "'" + where + " is not " +
+                        (prop.real ? "a number" : "an integer"));
+          }
+        w += 1 + *n;
+      }
+  return Status::Ok();
+}
+
 /// The PLY header checked before OpenMesh reads the file, because OpenMesh trusts it: a format line
 /// without a version makes its reader loop forever, and it reserves memory for every declared element
 /// count. Refused: control bytes in the header (only tab and CR besides printable text), no "ply" line, a format other
@@ -231,19 +309,7 @@ Status CheckPlyHeader(const fs::path& path) {
   std::size_t line = 0;
   bool ascii = false, have_format = false;
   std::uint64_t min_bytes = 0;
-  struct Element {
-    std::string name;
-    std::uint64_t count = 0;
-    std::uint64_t bytes = 0;  ///< least bytes of one element
-    std::size_t line = 0;
-    struct Property {
-      bool list = false;            ///< a count, then that many values
-      bool real = false;            ///< the (list's) values are float / double, else integers
-      std::uint64_t max_count = 0;  ///< a list's count type's largest value
-    };
-    std::vector<Property> properties;
-  };
-  std::vector<Element> elements;
+  std::vector<PlyElement> elements;
   auto fail = [&](const std::string& what) { return ObjError(path, line, what); };
   while (true) {
     if (pos >= text.size()) return fail("file ends inside the PLY header (no end_header)");
@@ -311,7 +377,7 @@ Status CheckPlyHeader(const fs::path& path) {
   if (!have_format) return fail("no 'format' line in the PLY header");
   const std::size_t header_lines = line;
   const std::uint64_t body = pos >= text.size() ? 0 : text.size() - pos;
-  for (const Element& e : elements) {
+  for (const PlyElement& e : elements) {
     line = e.line;
     if (e.count > 0 && e.bytes == 0) return fail("element '" + text_guard::Printable(e.name) + "' has no properties");
     min_bytes += e.count * e.bytes;  // at most limit * 8 * properties: no overflow for header-sized input
@@ -319,64 +385,7 @@ Status CheckPlyHeader(const fs::path& path) {
       return fail(std::to_string(e.count) + " elements '" + text_guard::Printable(e.name) + "' do not fit in the " +
                   std::to_string(body) + " bytes after the header");
   }
-  if (!ascii) return Status::Ok();
-  // ASCII: OpenMesh reads the body with stream extraction and sizes every list by its count, so a count the
-  // file cannot back (0444444444444 after a short vertex line; "0-1" read as two integers, found by the
-  // mesh_reader harness: 1 GB allocations) is refused here. Every value must be one whitespace-separated
-  // word that is a number of its property's kind (so that stream extraction reads exactly that word), and
-  // every list count a whole number within its type and no larger than the words left.
-  std::vector<std::pair<std::string_view, std::size_t>> words;  // word, line
-  {
-    std::size_t at = pos, word_line = header_lines + 1;
-    while (at < text.size()) {
-      const char c = text[at];
-      if (c == '\n') ++word_line;
-      if (std::isspace(static_cast<unsigned char>(c))) {
-        ++at;
-        continue;
-      }
-      std::size_t e = at;
-      while (e < text.size() && !std::isspace(static_cast<unsigned char>(text[e]))) ++e;
-      words.emplace_back(text.substr(at, e - at), word_line);
-      at = e;
-    }
-  }
-  auto is_value = [](std::string_view word, bool real) {
-    if (!real) return text_number::ParseNumber<std::int64_t>(word).has_value();
-    // Digits, sign, point and exponent only: stream extraction reads neither "inf" nor "nan".
-    return word.find_first_not_of("0123456789+-.eE") == std::string_view::npos &&
-           text_number::ParseNumber<double>(word).has_value();
-  };
-  std::size_t w = 0;
-  for (const Element& e : elements)
-    for (std::uint64_t k = 0; k < e.count; ++k)
-      for (const Element::Property& prop : e.properties) {
-        const std::string where = " of element '" + text_guard::Printable(e.name) + "' " + std::to_string(k);
-        if (w >= words.size()) {
-          line = words.empty() ? header_lines : words.back().second;
-          return fail("the PLY body ends inside element '" + text_guard::Printable(e.name) + "' " + std::to_string(k));
-        }
-        line = words[w].second;
-        if (!prop.list) {
-          if (!is_value(words[w].first, prop.real))
-            return fail("PLY value '" + text_guard::Printable(words[w].first) + "'" + where + " is not " +
-                        (prop.real ? "a number" : "an integer"));
-          ++w;
-          continue;
-        }
-        const auto n = text_number::ParseNumber<std::uint64_t>(words[w].first);
-        if (!n || *n > prop.max_count || *n > words.size() - w - 1)
-          return fail("PLY list count '" + text_guard::Printable(words[w].first) + "'" + where +
-                      " is not a count the file holds (" + std::to_string(words.size() - w - 1) + " words left)");
-        for (std::uint64_t i = 1; i <= *n; ++i)
-          if (!is_value(words[w + i].first, prop.real)) {
-            line = words[w + i].second;
-            return fail("PLY list value '" + text_guard::Printable(words[w + i].first) + "'" + where + " is not " +
-                        (prop.real ? "a number" : "an integer"));
-          }
-        w += 1 + *n;
-      }
-  return Status::Ok();
+  return ascii ? CheckPlyAsciiBody(path, text, pos, header_lines, elements) : Status::Ok();
 }
 
 /// OpenMesh reports problems on its own streams; capture them during a read so that they become errors.

@@ -379,8 +379,8 @@ void KernelPoseDistances(PoseKernel kernel, std::span<const KernelPoseFeatures* 
                          std::size_t row0, std::size_t col0) {
   assert(out.size() >= rows.size() * cols.size());
   if (rows.empty() || cols.empty()) return;
-  if (kernel == PoseKernel::kScalar) kernel = PoseKernel::kAuto;
-  kernel = ResolvePoseKernel(kernel);
+  // kScalar is not a kernel of this function: kAuto for it, and the portable path where the environment asks for it.
+  kernel = ResolvePoseKernel(kernel == PoseKernel::kScalar ? PoseKernel::kAuto : kernel);
   if (kernel == PoseKernel::kScalar) kernel = PoseKernel::kPortable;
   constexpr std::size_t kTile = 16;
   const KernelPoseFeatures& first = *rows[0];

@@ -111,6 +111,24 @@ inline float LogPositive(float x) {
   return Fma(e, 0.693359375f, f + y);
 }
 
+/// The in-plane map A = P_b P_a^-1 of triangle i, scaled by a11 a22 > 0: m = (al + ga) a11 a22, kk = (al -
+/// ga) a11 a22, n = be a11 a22. The differences that cancel to 0 for identical frames are never fused
+/// (one product exact and the other rounded would leave the rounding error): identical features give 0.
+struct InPlane {
+  float a11, a22, b11, b22, m, kk, n;
+};
+inline InPlane InPlaneMap(const Arrays& A, const Arrays& B, std::size_t i) {
+  InPlane p;
+  p.a11 = A.p11[i];
+  p.a22 = A.p22[i];
+  p.b11 = B.p11[i];
+  p.b22 = B.p22[i];
+  p.m = Fma(p.b11, p.a22, p.b22 * p.a11);
+  p.kk = p.b11 * p.a22 - p.b22 * p.a11;
+  p.n = B.p12[i] * p.a11 - p.b11 * A.p12[i];
+  return p;
+}
+
 /// Sums of the rotation half-angles and of the stretch norms over triangles [k0, k1) of one pair (k0 a
 /// multiple of kLanes, k1 = k0 + a multiple of kLanes or the padded end), lanes past `num_triangles`
 /// left out. Adds to theta and logs.
@@ -121,13 +139,8 @@ inline void ChunkSums(const Arrays& A, const Arrays& B, std::size_t k0, std::siz
     float th[kLanes], ls[kLanes], xs[kLanes];  // xs: (K / H)^2, above 0.25 for the large-stretch form
     for (std::size_t l = 0; l < kLanes; ++l) {
       const std::size_t i = k + l;
-      const float a11 = A.p11[i], a12 = A.p12[i], a22 = A.p22[i];
-      const float b11 = B.p11[i], b12 = B.p12[i], b22 = B.p22[i];
-      // Differences of products that cancel to 0 for identical frames are never fused (one product
-      // exact and the other rounded would leave the rounding error): identical features give exactly 0.
-      const float m = Fma(b11, a22, b22 * a11);
-      const float kk = b11 * a22 - b22 * a11;
-      const float n = b12 * a11 - b11 * a12;
+      const InPlane ip = InPlaneMap(A, B, i);
+      const float m = ip.m, kk = ip.kk, n = ip.n;
       const float h2 = Fma(m, m, n * n), h = Sqrtf(h2);
       // z = (K / H)^2, and 0.5 r^2 = 0.5 (2 atanh(K / H))^2 = 2 z (1 + z P(z))^2, without the square root of K.
       const float z = Fma(kk, kk, n * n) / h2;
@@ -158,14 +171,10 @@ inline void ChunkSums(const Arrays& A, const Arrays& B, std::size_t k0, std::siz
       // H^2 - K^2 = 4 b11 b22 a11 a22; for the lanes that need it, by the same lane-by-lane loop.
       for (std::size_t l = 0; l < kLanes; ++l) {
         const std::size_t i = k + l;
-        const float a11 = A.p11[i], a12 = A.p12[i], a22 = A.p22[i];
-        const float b11 = B.p11[i], b12 = B.p12[i], b22 = B.p22[i];
-        const float m = Fma(b11, a22, b22 * a11);
-        const float kk = b11 * a22 - b22 * a11;
-        const float n = b12 * a11 - b11 * a12;
-        const float h = Sqrtf(Fma(m, m, n * n)), kh = Sqrtf(Fma(kk, kk, n * n));
+        const InPlane ip = InPlaneMap(A, B, i);
+        const float h = Sqrtf(Fma(ip.m, ip.m, ip.n * ip.n)), kh = Sqrtf(Fma(ip.kk, ip.kk, ip.n * ip.n));
         const float hk = h + kh;
-        const float r = LogPositive(hk * hk / (4.0f * (b11 * b22) * (a11 * a22)));
+        const float r = LogPositive(hk * hk / (4.0f * (ip.b11 * ip.b22) * (ip.a11 * ip.a22)));
         const float dl = B.lda[i] - A.lda[i];
         const float big = Sqrtf(Fma(0.75f * dl, dl, 0.5f * r * r));
         ls[l] = xs[l] > 0.25f ? big : ls[l];
